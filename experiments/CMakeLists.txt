@@ -1,0 +1,11 @@
+# The `ppcm` tool (INTERFACE.md) and, later, the experiment drivers.
+add_library(ppcm_cli STATIC
+  cli/arguments.cpp
+  cli/forward_output.cpp
+  cli/commands.cpp
+)
+target_include_directories(ppcm_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(ppcm_cli PUBLIC ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+add_executable(ppcm cli/main.cpp)
+target_link_libraries(ppcm PRIVATE ppcm_cli)

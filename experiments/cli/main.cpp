@@ -1,0 +1,72 @@
+// `ppcm`: the command-line tool of INTERFACE.md.
+// Exit status: 0 answered, 1 valid question without an acceptable answer,
+// 2 bad input (one line on stderr naming the value).
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "arguments.hpp"
+#include "commands.hpp"
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/core/model_json.hpp"
+
+int main(int argc, char** argv) {
+  using namespace ppcm::cli;
+  CLI::App app{"ppcm: kinetostatics of the planar 3-PRFlex parallel continuum manipulator"};
+  app.require_subcommand(1);
+  CommonOptions common;
+  ForwardArgs fwd;
+  InverseArgs inv;
+
+  auto add_common = [&](CLI::App* sub) {
+    sub->add_option("--model", common.model_file, "model JSON file (default: the embedded model)");
+    sub->add_option("--segments", common.segments, "segments per strip, 1 to 5000");
+    sub->add_flag("--axial-compliance", common.axial_compliance, "add the strips' axial compliance");
+    sub->add_flag("--json", common.json, "print one JSON object");
+  };
+  CLI::App* model_cmd = app.add_subcommand("model", "print the default model as JSON");
+  add_common(model_cmd);
+  CLI::App* forward_cmd = app.add_subcommand("forward", "equilibrium for given inputs and load");
+  add_common(forward_cmd);
+  forward_cmd->add_option("--inputs", fwd.inputs, "q1,psi1,q2,psi2,q3,psi3 [m, rad]")->required();
+  forward_cmd->add_option("--load", fwd.load, "fx,fy,mz on the platform origin [N, N m]");
+  forward_cmd->add_option("--solver", fwd.solver, "newton|newton-dense|ceres|ipopt|nlopt");
+  forward_cmd->add_option("--guess-pose", fwd.guess_pose, "x,y,phi to start from instead of continuation");
+  CLI::App* inverse_cmd = app.add_subcommand("inverse", "inputs for a given pose and load");
+  add_common(inverse_cmd);
+  add_inverse_options(inverse_cmd, inv);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "ppcm: " << e.what() << "\n";
+    return 2;
+  }
+
+  try {
+    const ppcm::Model model = load_model(common);
+    if (model_cmd->parsed()) return run_model(model, std::cout);
+    if (forward_cmd->parsed()) return run_forward(model, common, fwd, std::cout);
+    if (inverse_cmd->parsed()) return run_inverse(model, common, inv, std::cout);
+  } catch (const UsageError& e) {
+    std::cerr << "ppcm: " << e.what() << "\n";
+    return 2;
+  } catch (const ppcm::ModelError& e) {
+    std::cerr << "ppcm: invalid model: " << e.what() << "\n";
+    return 2;
+  } catch (const ppcm::InputError& e) {
+    std::cerr << "ppcm: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "ppcm: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

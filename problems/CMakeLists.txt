@@ -1,0 +1,11 @@
+# problems: the equilibrium and inverse problems as residual, cost and
+# constraint objects. Knows the model, nothing of any backend.
+add_library(ppcm_problems
+  src/forward_equilibrium.cpp
+  src/energy_equilibrium.cpp
+  src/equilibrium_analysis.cpp
+  src/cantilever.cpp
+)
+add_library(ppcm::problems ALIAS ppcm_problems)
+target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ppcm_problems PUBLIC ppcm::core)

@@ -1,0 +1,109 @@
+#include "ppcm/problems/forward_equilibrium.hpp"
+
+#include <cmath>
+
+namespace ppcm {
+
+using se2::SE2;
+
+se2::SE2 clamp_frame(const Model& model, int j, const Pose& pose) {
+  const SE2 P{pose.head<2>(), pose(2)};
+  const SE2 a{model.attachments[j], M_PI / 2 + model.clamp_angles[j]};
+  return se2::compose(P, a);
+}
+
+Eigen::Matrix3d platform_twist_jacobian(const Pose& pose) {
+  // exp(delta) g_P(pose) = g_P(pose + d pose) with delta = T d pose.
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = pose(1);
+  T(1, 2) = -pose(0);
+  return T;
+}
+
+ForwardEquilibrium::ForwardEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load)
+    : model_(model), inputs_(inputs), load_(load) {
+  for (int j = 0; j < kNumLimbs; ++j) chains_[j] = make_limb_chain(model_, j);
+  layout_.np = model_.passive_joints_per_limb();
+}
+
+ForwardData ForwardEquilibrium::make_data() const {
+  ForwardData d;
+  const int m = chains_[0].num_joints();
+  for (int j = 0; j < kNumLimbs; ++j) {
+    d.joints[j].resize(m);
+    d.kin[j].resize(m);
+  }
+  d.K_J.resize(m, m);
+  return d;
+}
+
+Eigen::Vector3d ForwardEquilibrium::spatial_load(const Pose& pose) const {
+  return {load_(0), load_(1), pose(0) * load_(1) - pose(1) * load_(0) + load_(2)};
+}
+
+bool ForwardEquilibrium::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd* residual,
+                                  Eigen::MatrixXd* jacobian, ForwardData& d) const {
+  if (!x.allFinite()) return false;
+  const ForwardLayout& L = layout_;
+  const int np = L.np;
+  const Pose pose = x.segment<3>(L.pose());
+  const Eigen::Matrix3d T = platform_twist_jacobian(pose);
+
+  Eigen::Vector3d platform = spatial_load(pose);
+  d.J_load_pose.setZero();
+  d.J_load_pose(2, 0) = load_(1);
+  d.J_load_pose(2, 1) = -load_(0);
+
+  if (residual) residual->resize(L.size());
+  if (jacobian) jacobian->setZero(L.size(), L.size());
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const LimbChain& chain = chains_[j];
+    d.joints[j](0) = prismatic_input(inputs_, j);
+    d.joints[j](1) = revolute_input(inputs_, j);
+    d.joints[j].tail(np) = x.segment(L.theta(j), np);
+    limb_forward_kinematics(chain, d.joints[j], &d.kin[j]);
+
+    const SE2 E = se2::compose(d.kin[j].tip, se2::inverse(clamp_frame(model_, j, pose)));
+    Eigen::Matrix3d J_c_E;
+    d.closure[j] = se2::log(E, &J_c_E);
+    d.J_closure_tip[j] = J_c_E * se2::adjoint(se2::inverse(E));  // left perturbation of g_tip
+    d.J_closure_pose[j] = -J_c_E * T;                             // right perturbation of E by -delta
+
+    const Eigen::Vector3d F = x.segment<3>(L.wrench(j));
+    platform -= F;
+    const auto Jp = d.kin[j].spatial_jacobian.rightCols(np);
+    if (residual) {
+      residual->segment<3>(L.closure_row(j)) = d.closure[j];
+      residual->segment(L.joint_row(j), np) =
+          chain.passive_stiffness.cwiseProduct(x.segment(L.theta(j), np)) - Jp.transpose() * F;
+    }
+    if (jacobian) {
+      auto& Jm = *jacobian;
+      Jm.block(L.closure_row(j), L.theta(j), 3, np) = d.J_closure_tip[j] * Jp;
+      Jm.block<3, 3>(L.closure_row(j), L.pose()) = d.J_closure_pose[j];
+      Jm.block<3, 3>(L.platform_row(), L.wrench(j)) = -Eigen::Matrix3d::Identity();
+      limb_wrench_jacobian(d.kin[j], F, d.K_J);
+      Jm.block(L.joint_row(j), L.theta(j), np, np) = -d.K_J.bottomRightCorner(np, np);
+      Jm.block(L.joint_row(j), L.theta(j), np, np).diagonal() += chain.passive_stiffness;
+      Jm.block(L.joint_row(j), L.wrench(j), np, 3) = -Jp.transpose();
+    }
+  }
+  if (residual) residual->segment<3>(L.platform_row()) = platform;
+  if (jacobian) jacobian->block<3, 3>(L.platform_row(), L.pose()) = d.J_load_pose;
+  return residual == nullptr || residual->allFinite();
+}
+
+Eigen::VectorXd ForwardEquilibrium::straight_state(const Pose& pose) const {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(layout_.size());
+  x.segment<3>(layout_.pose()) = pose;
+  return x;
+}
+
+Wrench ForwardEquilibrium::tip_wrench_about_tip(const Eigen::VectorXd& x, int j,
+                                                const ForwardData& d) const {
+  const Eigen::Vector3d F = x.segment<3>(layout_.wrench(j));
+  const se2::Vec2 tip = d.kin[j].tip.t;
+  return {F(0), F(1), F(2) - se2::cross(tip, F.head<2>())};
+}
+
+}  // namespace ppcm

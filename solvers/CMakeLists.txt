@@ -1,0 +1,20 @@
+# solvers: one folder per backend; each includes its library only in its
+# .cpp files. ppcm_solvers adds the common report, the registry and the
+# continuation on top of them.
+add_library(ppcm_solver_newton
+  newton/newton.cpp
+  newton/dense_newton_system.cpp
+  newton/structured_forward_system.cpp
+  newton/newton_backends.cpp
+)
+target_include_directories(ppcm_solver_newton PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ppcm_solver_newton PUBLIC ppcm::problems)
+
+add_library(ppcm_solvers
+  common/solve_report.cpp
+  common/registry.cpp
+  common/forward_solve.cpp
+)
+add_library(ppcm::solvers ALIAS ppcm_solvers)
+target_include_directories(ppcm_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ppcm_solvers PUBLIC ppcm::problems PRIVATE ppcm_solver_newton)
