@@ -5,6 +5,7 @@ add_library(ppcm_problems
   src/energy_equilibrium.cpp
   src/equilibrium_analysis.cpp
   src/cantilever.cpp
+  src/state_conversion.cpp
 )
 add_library(ppcm::problems ALIAS ppcm_problems)
 target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

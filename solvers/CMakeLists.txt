@@ -10,6 +10,10 @@ add_library(ppcm_solver_newton
 target_include_directories(ppcm_solver_newton PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ppcm_solver_newton PUBLIC ppcm::problems)
 
+add_subdirectory(ceres)
+add_subdirectory(ipopt)
+add_subdirectory(nlopt)
+
 add_library(ppcm_solvers
   common/solve_report.cpp
   common/registry.cpp
@@ -17,4 +21,4 @@ add_library(ppcm_solvers
 )
 add_library(ppcm::solvers ALIAS ppcm_solvers)
 target_include_directories(ppcm_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ppcm_solvers PUBLIC ppcm::problems PRIVATE ppcm_solver_newton)
+target_link_libraries(ppcm_solvers PUBLIC ppcm::problems PRIVATE ppcm_solver_newton ppcm_solver_ceres ppcm_solver_ipopt ppcm_solver_nlopt)

@@ -1,4 +1,4 @@
-#include "dense_newton_system.hpp"
+#include "ppcm/solvers/dense_newton_system.hpp"
 
 namespace ppcm {
 

@@ -1,6 +1,6 @@
 #include "newton_backends.hpp"
 
-#include "dense_newton_system.hpp"
+#include "ppcm/solvers/dense_newton_system.hpp"
 #include "ppcm/problems/forward_residual.hpp"
 #include "structured_forward_system.hpp"
 

@@ -19,7 +19,8 @@ struct ForwardSolveOptions {
   std::string solver = "newton";
   ForwardBackendOptions backend;
   std::optional<Pose> guess_pose;   // start there instead of continuing from home
-  double initial_step = 0.25;       // continuation step in the path parameter [0, 1]
+  double initial_step = 0.1;        // continuation step in the path parameter [0, 1]
+  double max_step = 0.1;            // larger steps can jump to another branch
   double min_step = 1.0 / 4096;     // give up below this step
   int max_steps = 400;
   bool require_stable = true;       // an unstable equilibrium is reported as kUnstable
@@ -38,8 +39,8 @@ struct ForwardResult {
 ForwardResult solve_forward(const Model& model, const Inputs& inputs, const Wrench& load,
                             const ForwardSolveOptions& options);
 
-// A start state for a guessed pose: each strip an arc of constant curvature
-// from its base tangent to its clamp tangent, no wrenches.
+// A start state for a guessed pose: each strip with the linear curvature of
+// beam theory that meets its clamp's tangent and lateral offset; no wrenches.
 Eigen::VectorXd guess_state(const ForwardEquilibrium& problem, const Pose& pose);
 
 // The analysis of a forward state, through the energy form.

@@ -1,0 +1,350 @@
+#include "ipopt_backend.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <IpIpoptApplication.hpp>
+#include <IpOptionsList.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+#include "ppcm/problems/energy_equilibrium.hpp"
+#include "ppcm/problems/state_conversion.hpp"
+
+namespace ppcm {
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+// Ipopt's view of EnergyEquilibrium: minimise V(theta, pose) subject to the
+// 9 closure constraints c(x) = 0, with exact first and second derivatives.
+// Ipopt's Lagrangian is sigma f + lambda_ipopt . g while ppcm's is
+// sigma V - lambda . c, so lambda = -lambda_ipopt throughout.
+class EnergyTnlp final : public Ipopt::TNLP {
+ public:
+  EnergyTnlp(const EnergyEquilibrium& problem, const Eigen::VectorXd& x0, const Multipliers& lambda0,
+             int max_iterations)
+      : problem_(problem),
+        layout_(problem.layout()),
+        data_(problem.make_data()),
+        x0_(x0),
+        lambda0_(lambda0),
+        x_(layout_.size()),
+        kinematics_x_(layout_.size()),
+        c_(EnergyLayout::kNumConstraints),
+        gradient_(layout_.size()),
+        limb_hessian_(layout_.np, layout_.np) {
+    history_.reserve(max_iterations + 1);
+  }
+
+  // After OptimizeTNLP: the last iterate Ipopt handed back (ppcm's signs).
+  bool has_solution() const { return has_solution_; }
+  const Eigen::VectorXd& solution() const { return solution_; }
+  const Multipliers& solution_multipliers() const { return solution_lambda_; }
+  const std::vector<IterationRecord>& history() const { return history_; }
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& style) override {
+    const int np = layout_.np;
+    n = layout_.size();
+    m = EnergyLayout::kNumConstraints;
+    nnz_jac_g = EnergyLayout::kNumConstraints * (np + 3);  // limb j's rows: theta_j and pose
+    nnz_h_lag = kNumLimbs * np * (np + 1) / 2 + 6;        // lower triangles of the diagonal blocks
+    style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) override {
+    // No bounds (beyond nlp_lower/upper_bound_inf = -/+1e19): the equilibrium
+    // is unconstrained apart from the closure.
+    std::fill(x_l, x_l + n, -2e19);
+    std::fill(x_u, x_u + n, 2e19);
+    std::fill(g_l, g_l + m, 0.0);
+    std::fill(g_u, g_u + m, 0.0);
+    return true;
+  }
+
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,
+                          bool init_lambda, Number* lambda) override {
+    if (init_x) Eigen::Map<Eigen::VectorXd>(x, n) = x0_;
+    if (init_z) {  // asked for with warm_start_init_point; no bounds, so no bound multipliers
+      std::fill(z_L, z_L + n, 0.0);
+      std::fill(z_U, z_U + n, 0.0);
+    }
+    if (init_lambda) Eigen::Map<Eigen::VectorXd>(lambda, m) = -lambda0_;
+    return true;
+  }
+
+  bool eval_f(Index n, const Number* x, bool, Number& f) override {
+    load(n, x);
+    f = problem_.energy(x_);
+    return std::isfinite(f);
+  }
+
+  bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
+    load(n, x);
+    problem_.energy_gradient(x_, &gradient_);
+    Eigen::Map<Eigen::VectorXd>(grad, n) = gradient_;
+    return gradient_.allFinite();
+  }
+
+  bool eval_g(Index n, const Number* x, bool, Index m, Number* g) override {
+    load(n, x);
+    if (!update_kinematics()) return false;
+    Eigen::Map<Eigen::VectorXd>(g, m) = c_;
+    return true;
+  }
+
+  bool eval_jac_g(Index n, const Number* x, bool, Index, Index, Index* rows, Index* cols,
+                  Number* values) override {
+    const int np = layout_.np;
+    if (values == nullptr) {
+      Index k = 0;
+      for (int j = 0; j < kNumLimbs; ++j)
+        for (int r = 0; r < 3; ++r) {
+          const Index row = layout_.constraint_row(j) + r;
+          for (int i = 0; i < np; ++i, ++k) rows[k] = row, cols[k] = layout_.theta(j) + i;
+          for (int i = 0; i < 3; ++i, ++k) rows[k] = row, cols[k] = layout_.pose() + i;
+        }
+      return true;
+    }
+    load(n, x);
+    if (!update_kinematics()) return false;
+    Index k = 0;
+    for (int j = 0; j < kNumLimbs; ++j)
+      for (int r = 0; r < 3; ++r) {
+        for (int i = 0; i < np; ++i) values[k++] = data_.A_theta[j](r, i);
+        for (int i = 0; i < 3; ++i) values[k++] = data_.A_pose[j](r, i);
+      }
+    return true;
+  }
+
+  bool eval_h(Index n, const Number* x, bool, Number sigma, Index m, const Number* lambda_ipopt, bool, Index,
+              Index* rows, Index* cols, Number* values) override {
+    const int np = layout_.np;
+    if (values == nullptr) {
+      Index k = 0;
+      for (int j = 0; j < kNumLimbs; ++j)
+        for (int r = 0; r < np; ++r)
+          for (int c = 0; c <= r; ++c, ++k) rows[k] = layout_.theta(j) + r, cols[k] = layout_.theta(j) + c;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c <= r; ++c, ++k) rows[k] = layout_.pose() + r, cols[k] = layout_.pose() + c;
+      return true;
+    }
+    load(n, x);
+    if (!update_kinematics()) return false;
+    const Multipliers lambda = -Eigen::Map<const Multipliers>(lambda_ipopt, m);
+    Index k = 0;
+    for (int j = 0; j < kNumLimbs; ++j) {
+      problem_.hessian_limb_block(j, lambda.segment<3>(3 * j), sigma, data_, limb_hessian_);
+      for (int r = 0; r < np; ++r)
+        for (int c = 0; c <= r; ++c) values[k++] = limb_hessian_(r, c);
+    }
+    const Eigen::Matrix3d pose_hessian = problem_.hessian_pose_block(x_, lambda);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c <= r; ++c) values[k++] = pose_hessian(r, c);
+    return limb_hessian_.allFinite() && pose_hessian.allFinite();
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*, const Number*, Index m,
+                         const Number*, const Number* lambda_ipopt, Number, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
+    solution_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    solution_lambda_ = -Eigen::Map<const Multipliers>(lambda_ipopt, m);
+    has_solution_ = true;
+  }
+
+  // One record per iteration after the start. residual_inf holds
+  // max(inf_pr, inf_du): Ipopt's max-norm of the closure violation c and of
+  // the Lagrangian gradient (unscaled, since nlp_scaling_method is none; in
+  // the restoration phase inf_du is that of the restoration problem). These
+  // are the energy form's KKT conditions, equal to the forward residual's
+  // rows up to the change of moment point; the forward residual itself is
+  // evaluated only at the end.
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number inf_du, Number,
+                             Number d_norm, Number, Number, Number alpha_pr, Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    if (iter > 0) {
+      IterationRecord rec;
+      rec.iteration = iter;
+      rec.residual_inf = std::max(inf_pr, inf_du);
+      rec.step_inf = alpha_pr * d_norm;
+      rec.step_fraction = alpha_pr;
+      history_.push_back(rec);
+    }
+    return true;
+  }
+
+ private:
+  void load(Index n, const Number* x) { x_ = Eigen::Map<const Eigen::VectorXd>(x, n); }
+
+  // Kinematics, c and its Jacobian blocks at x_, unless data_ already holds
+  // them (Ipopt asks for g, its Jacobian and the Hessian at the same x).
+  bool update_kinematics() {
+    if (kinematics_valid_ && kinematics_x_ == x_) return true;
+    kinematics_valid_ = problem_.evaluate_constraints(x_, &c_, data_);
+    kinematics_x_ = x_;
+    return kinematics_valid_;
+  }
+
+  const EnergyEquilibrium& problem_;
+  const EnergyLayout layout_;
+  EnergyData data_;
+  const Eigen::VectorXd x0_;
+  const Multipliers lambda0_;
+  Eigen::VectorXd x_;             // the point of the current callback
+  Eigen::VectorXd kinematics_x_;  // the point data_ and c_ belong to
+  bool kinematics_valid_ = false;
+  Eigen::VectorXd c_;
+  Eigen::VectorXd gradient_;
+  Eigen::MatrixXd limb_hessian_;
+  std::vector<IterationRecord> history_;
+  bool has_solution_ = false;
+  Eigen::VectorXd solution_;
+  Multipliers solution_lambda_ = Multipliers::Zero();
+};
+
+const char* ipopt_status_name(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
+    case Ipopt::Internal_Error: return "Internal_Error";
+  }
+  return "unknown status";
+}
+
+// How an unsuccessful Ipopt run ends in ppcm's terms.
+SolveStatus failure_status(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Maximum_Iterations_Exceeded:
+    case Ipopt::Maximum_CpuTime_Exceeded: return SolveStatus::kIterationLimit;
+    case Ipopt::Infeasible_Problem_Detected: return SolveStatus::kInfeasible;
+    case Ipopt::Search_Direction_Becomes_Too_Small:
+    case Ipopt::Diverging_Iterates:
+    case Ipopt::Feasible_Point_Found:
+    case Ipopt::User_Requested_Stop: return SolveStatus::kNoProgress;
+    case Ipopt::Invalid_Option: return SolveStatus::kInvalidOptions;
+    default: return SolveStatus::kNumericalFailure;  // restoration / step / degrees of freedom / numbers / errors
+  }
+}
+
+class IpoptBackend final : public ForwardBackend {
+ public:
+  explicit IpoptBackend(const ForwardBackendOptions& o) : options_(o) {}
+  std::string name() const override { return "ipopt"; }
+
+  SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    SolveReport rep;
+    rep.solver = name();
+    auto finish = [&](SolveStatus s, std::string msg) {
+      rep.status = s;
+      rep.message = std::move(msg);
+      rep.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return rep;
+    };
+    std::ostringstream os;
+    if (options_.max_iterations < 1) os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
+    else if (!(options_.residual_tolerance > 0))
+      os << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
+    if (!os.str().empty()) return finish(SolveStatus::kInvalidOptions, os.str());
+    if (x->size() != problem.layout().size() || !x->allFinite())
+      return finish(SolveStatus::kNumericalFailure, "the start state is not a finite state of this problem");
+    if (!initialize()) return finish(SolveStatus::kInvalidOptions, "Ipopt refused the options");
+
+    const EnergyEquilibrium energy(problem.model(), problem.inputs(), problem.load());
+    const Multipliers lambda0 = tip_multipliers(problem, *x);
+    // Warm-start the multipliers from the incoming wrenches when there are
+    // any; a state without wrenches (a guess, the straight state) gets
+    // Ipopt's least-squares estimate instead, which is closer than zero.
+    app_->Options()->SetStringValue("warm_start_init_point", (lambda0.array() == 0.0).all() ? "no" : "yes");
+    Ipopt::SmartPtr<EnergyTnlp> tnlp =
+        new EnergyTnlp(energy, energy_variables(problem, *x), lambda0, options_.max_iterations);
+    const Ipopt::ApplicationReturnStatus status = app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(tnlp)));
+
+    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
+    rep.iterations = Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(tnlp->history().size());
+    rep.history = tnlp->history();
+    if (!tnlp->has_solution()) {
+      os << "Ipopt ended with " << ipopt_status_name(status) << " before returning an iterate";
+      return finish(failure_status(status), os.str());
+    }
+    // Judged, like every backend, on the forward residual of the state.
+    *x = forward_state(problem, tnlp->solution(), tnlp->solution_multipliers());
+    ForwardData data = problem.make_data();
+    Eigen::VectorXd r;
+    if (!problem.evaluate(*x, &r, nullptr, data) || !r.allFinite()) {
+      os << "Ipopt ended with " << ipopt_status_name(status) << " at a state whose residual cannot be evaluated";
+      return finish(SolveStatus::kNumericalFailure, os.str());
+    }
+    rep.residual_inf = r.lpNorm<Eigen::Infinity>();
+    const bool ipopt_succeeded = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+    if (ipopt_succeeded && rep.residual_inf <= options_.residual_tolerance) {
+      os << "converged in " << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
+      return finish(SolveStatus::kConverged, os.str());
+    }
+    if (ipopt_succeeded) {
+      os << "Ipopt reported " << ipopt_status_name(status) << " after " << rep.iterations
+         << " iterations, but the forward residual |r|_inf = " << rep.residual_inf << " is above the tolerance "
+         << options_.residual_tolerance;
+      return finish(SolveStatus::kNoProgress, os.str());
+    }
+    os << "Ipopt ended with " << ipopt_status_name(status) << " after " << rep.iterations
+       << " iterations, |r|_inf = " << rep.residual_inf;
+    return finish(failure_status(status), os.str());
+  }
+
+ private:
+  // One application per backend, set up on first use and reused by every
+  // solve (continuation calls solve many times).
+  bool initialize() {
+    if (Ipopt::IsValid(app_)) return true;
+    app_ = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+    Ipopt::OptionsList& o = *app_->Options();
+    bool ok = o.SetIntegerValue("print_level", 0) && o.SetStringValue("sb", "yes") &&
+              o.SetIntegerValue("max_iter", options_.max_iterations) &&
+              // The internal NLP is then ours, so inf_pr / inf_du are in ppcm's units.
+              o.SetStringValue("nlp_scaling_method", "none") &&
+              // The forward residual's rows are the KKT conditions up to a change
+              // of moment point (at most a lever of ~|o| ~ 0.3 m on the moment
+              // row), so a tenth of the tolerance on each leaves room for it.
+              o.SetNumericValue("tol", 0.1 * options_.residual_tolerance) &&
+              o.SetNumericValue("dual_inf_tol", 0.1 * options_.residual_tolerance) &&
+              o.SetNumericValue("constr_viol_tol", 0.1 * options_.residual_tolerance) &&
+              o.SetNumericValue("compl_inf_tol", 0.1 * options_.residual_tolerance);
+    // An empty stream: no ipopt.opt is read from the working directory.
+    std::istringstream no_option_file;
+    ok = ok && app_->Initialize(no_option_file) == Ipopt::Solve_Succeeded;
+    if (!ok) app_ = nullptr;
+    return ok;
+  }
+
+  ForwardBackendOptions options_;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
+};
+
+}  // namespace
+
+std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options) {
+  return std::make_unique<IpoptBackend>(options);
+}
+
+}  // namespace ppcm

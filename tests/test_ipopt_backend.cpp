@@ -1,0 +1,308 @@
+// The "ipopt" backend (the energy form under Ipopt) against the reference
+// "newton-dense" on the residual form, and the exact Lagrangian Hessian it
+// hands to Ipopt against finite differences.
+//
+// Debian's Ipopt runs MUMPS, which is not thread-safe: every solve here runs
+// on the test's own thread, one after another.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <random>
+
+#include "ppcm/problems/energy_equilibrium.hpp"
+#include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/problems/state_conversion.hpp"
+#include "ppcm/solvers/forward_backend.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+
+namespace ppcm {
+namespace {
+
+Model model_with(int segments, bool axial) {
+  Model m = default_model();
+  m.discretization.segments = segments;
+  m.discretization.axial_compliance = axial;
+  return m;
+}
+
+// The loaded, bent case of the tool's example: all three strips bent, the
+// limb order changed, a load with a moment.
+Inputs bent_inputs() { return (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished(); }
+Wrench bent_load() { return Wrench(1.0, -2.0, 0.05); }
+
+Eigen::VectorXd wrenches(const ForwardEquilibrium& p, const Eigen::VectorXd& x) {
+  return x.segment(p.layout().wrench(0), 9);
+}
+Pose pose_of(const ForwardEquilibrium& p, const Eigen::VectorXd& x) { return x.segment<3>(p.layout().pose()); }
+
+double forward_residual(const ForwardEquilibrium& p, const Eigen::VectorXd& x) {
+  ForwardData data = p.make_data();
+  Eigen::VectorXd r;
+  EXPECT_TRUE(p.evaluate(x, &r, nullptr, data));
+  return r.lpNorm<Eigen::Infinity>();
+}
+
+// The bound on how far two states that both pass the residual test can lie
+// apart: |x_a - x_b|_inf <= |J^-1|_inf (|r_a|_inf + |r_b|_inf), to first order,
+// with J the forward Jacobian at the reference (regular away from home).
+double agreement_bound(const ForwardEquilibrium& p, const Eigen::VectorXd& x, double tol) {
+  ForwardData data = p.make_data();
+  Eigen::VectorXd r;
+  Eigen::MatrixXd J;
+  p.evaluate(x, &r, &J, data);
+  const Eigen::MatrixXd Jinv = J.inverse();
+  return Jinv.cwiseAbs().rowwise().sum().maxCoeff() * 2.0 * tol;
+}
+
+// The reference: newton-dense by continuation from the straight state.
+Eigen::VectorXd reference_equilibrium(const Model& m, const Inputs& u, const Wrench& load) {
+  ForwardSolveOptions opt;
+  opt.solver = "newton-dense";
+  const ForwardResult r = solve_forward(m, u, load, opt);
+  EXPECT_TRUE(r.report.converged()) << r.report.message;
+  return r.state;
+}
+
+void expect_same_equilibrium(const ForwardEquilibrium& p, const Eigen::VectorXd& got, const Eigen::VectorXd& want,
+                             double tol) {
+  const double bound = agreement_bound(p, want, tol);
+  EXPECT_LT((pose_of(p, got) - pose_of(p, want)).lpNorm<Eigen::Infinity>(), bound);
+  EXPECT_LT((wrenches(p, got) - wrenches(p, want)).lpNorm<Eigen::Infinity>(), bound);
+  EXPECT_LT((got - want).lpNorm<Eigen::Infinity>(), bound);
+}
+
+// ---------------------------------------------------------------------------
+// The Lagrangian Hessian Ipopt receives (hessian_limb_block and
+// hessian_pose_block, assembled by lagrangian_hessian) is the derivative of
+// the Lagrangian gradient sigma grad V - A^T lambda; the blocks the backend
+// leaves out of its sparsity (between limbs, between joints and pose) are zero.
+class LagrangianHessian : public ::testing::TestWithParam<bool> {};
+
+TEST_P(LagrangianHessian, MatchesFiniteDifferencesOfTheGradientAtABentConfiguration) {
+  const Model m = model_with(8, GetParam());
+  const EnergyEquilibrium problem(m, bent_inputs(), bent_load());
+  const EnergyLayout& L = problem.layout();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  Eigen::VectorXd x(L.size());
+  for (int i = 0; i < L.size(); ++i) x(i) = 0.1 * uni(rng);  // bent strips (axial values too: any x is a point)
+  x.tail<3>() << 0.01, 0.22, 0.15;
+  Multipliers lambda;
+  for (int i = 0; i < 9; ++i) lambda(i) = 2.0 * uni(rng);
+  const double sigma = 0.7;
+
+  EnergyData data = problem.make_data();
+  auto lagrangian_gradient = [&](const Eigen::VectorXd& xv) {
+    Eigen::VectorXd g, c;
+    Eigen::MatrixXd A;
+    problem.energy_gradient(xv, &g);
+    EXPECT_TRUE(problem.evaluate_constraints(xv, &c, data));
+    problem.constraint_jacobian(data, &A);
+    return Eigen::VectorXd(sigma * g - A.transpose() * lambda);
+  };
+  Eigen::MatrixXd H;
+  EXPECT_TRUE(problem.evaluate_constraints(x, nullptr, data));
+  problem.lagrangian_hessian(x, lambda, sigma, data, &H);
+
+  // Central differences: truncation ~h^2 |d^3 L| and rounding ~1e-16 |dL|/h,
+  // both near 1e-10 for h = 1e-5 with entries O(1) (K = EI/l ~ 0.7 N m,
+  // lambda . d2c ~ 2 N x 0.25 m).
+  const double h = 1e-5;
+  Eigen::MatrixXd fd(L.size(), L.size());
+  for (int i = 0; i < L.size(); ++i) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp(i) += h;
+    xm(i) -= h;
+    fd.col(i) = (lagrangian_gradient(xp) - lagrangian_gradient(xm)) / (2 * h);
+  }
+  EXPECT_LT((H - fd).lpNorm<Eigen::Infinity>(), 1e-7 * std::max(1.0, H.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT((H - H.transpose()).lpNorm<Eigen::Infinity>(), 1e-12 * H.lpNorm<Eigen::Infinity>());
+  // The sparsity the backend declares: everything outside the limb blocks and
+  // the pose block is zero (to the finite-difference accuracy).
+  Eigen::MatrixXd outside = fd;
+  for (int j = 0; j < kNumLimbs; ++j) outside.block(L.theta(j), L.theta(j), L.np, L.np).setZero();
+  outside.block<3, 3>(L.pose(), L.pose()).setZero();
+  EXPECT_LT(outside.lpNorm<Eigen::Infinity>(), 1e-7);
+}
+
+INSTANTIATE_TEST_SUITE_P(AxialCompliance, LagrangianHessian, ::testing::Bool(),
+                         [](const auto& info) { return info.param ? "on" : "off"; });
+
+// ---------------------------------------------------------------------------
+// Solves against newton-dense, with and without the axial compliance.
+class IpoptAgainstNewton : public ::testing::TestWithParam<bool> {
+ protected:
+  Model model() const { return model_with(20, GetParam()); }
+};
+
+TEST_P(IpoptAgainstNewton, FromAPerturbedEquilibriumReachesTheSameEquilibrium) {
+  const Model m = model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
+  ASSERT_LT(forward_residual(problem, want), 1e-10);
+
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Eigen::VectorXd x = want;
+  for (int i = 0; i < x.size(); ++i) x(i) += 1e-3 * noise(rng);  // joints, wrenches (warm start), pose
+  const auto backend = make_forward_backend("ipopt");
+  ASSERT_EQ(backend->name(), "ipopt");
+  const SolveReport rep = backend->solve(problem, &x);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  EXPECT_EQ(rep.solver, "ipopt");
+  EXPECT_LE(rep.residual_inf, 1e-10);
+  EXPECT_NEAR(forward_residual(problem, x), rep.residual_inf, 1e-15);
+  EXPECT_GT(rep.iterations, 0);
+  EXPECT_EQ(static_cast<int>(rep.history.size()), rep.iterations);
+  EXPECT_GT(rep.time_s, 0.0);
+  expect_same_equilibrium(problem, x, want, 1e-10);
+}
+
+TEST_P(IpoptAgainstNewton, FromTheArcGuessReachesTheEquilibriumNewtonReaches) {
+  const Model m = model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
+  // The arc guess at a pose near the equilibrium's, no wrenches.
+  const Pose guess = pose_of(problem, want) + Pose(0.005, -0.005, 0.05);
+
+  Eigen::VectorXd x_newton = guess_state(problem, guess);
+  const SolveReport rn = make_forward_backend("newton-dense")->solve(problem, &x_newton);
+  ASSERT_TRUE(rn.converged()) << rn.message;
+  Eigen::VectorXd x = guess_state(problem, guess);
+  const SolveReport rep = make_forward_backend("ipopt")->solve(problem, &x);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  expect_same_equilibrium(problem, x, x_newton, 1e-10);
+  expect_same_equilibrium(problem, x, want, 1e-10);
+}
+
+TEST_P(IpoptAgainstNewton, ContinuationFromTheStraightStateMatchesNewton) {
+  const Model m = model();
+  ForwardSolveOptions opt;
+  opt.solver = "ipopt";
+  const ForwardResult r = solve_forward(m, bent_inputs(), bent_load(), opt);
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  EXPECT_EQ(r.report.solver, "ipopt");
+  EXPECT_TRUE(r.analysis.stable);
+  EXPECT_GT(r.continuation_steps, 0);
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  EXPECT_LE(forward_residual(problem, r.state), 1e-10);
+  expect_same_equilibrium(problem, r.state, reference_equilibrium(m, bent_inputs(), bent_load()), 1e-10);
+}
+
+INSTANTIATE_TEST_SUITE_P(AxialCompliance, IpoptAgainstNewton, ::testing::Bool(),
+                         [](const auto& info) { return info.param ? "on" : "off"; });
+
+// ---------------------------------------------------------------------------
+
+// Home, unloaded: the straight state is the equilibrium, but the axial forces
+// (the multipliers) are not determined there (MODEL.md §7). Ipopt must still
+// answer with the straight pose and a self-balanced set of wrenches.
+TEST(IpoptBackend, AnswersAtTheSingularHomeConfiguration) {
+  const Model m = default_model();
+  ForwardSolveOptions opt;
+  opt.solver = "ipopt";
+  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
+  const ForwardResult r = solve_forward(m, home, Wrench::Zero(), opt);
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  const ForwardEquilibrium problem(m, home, Wrench::Zero());
+  EXPECT_LT((pose_of(problem, r.state) - Pose(0.0, 0.25, 0.0)).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_LE(forward_residual(problem, r.state), 1e-10);
+}
+
+// A small lateral load at home: the platform moves by f / K_xx with
+// K_xx = 3 * 12 EI / L^3 (MODEL.md §8), to first order in the load.
+TEST(IpoptBackend, LateralStiffnessAtHome) {
+  const Model m = default_model();
+  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
+  const double fx = 1e-3;  // N: x = 2e-5 m, the nonlinear correction is ~(x/L)^2 relative
+  const ForwardEquilibrium problem(m, home, Wrench(fx, 0.0, 0.0));
+  Eigen::VectorXd x = problem.straight_state(Pose(0.0, 0.25, 0.0));
+  const SolveReport rep = make_forward_backend("ipopt")->solve(problem, &x);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  const double EI = m.strips[0].bending_stiffness(), L = m.strips[0].length;
+  const double k_xx = 3 * 12 * EI / (L * L * L);
+  // The n-R model approaches the beam as O(1/n^2): a few 1e-3 at n = 20.
+  EXPECT_NEAR(x(problem.layout().pose()) * k_xx / fx, 1.0, 5e-3);
+}
+
+TEST(IpoptBackend, TooFewIterationsFromAFarStartIsReportedAsNotConverged) {
+  const Model m = default_model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  ForwardBackendOptions o;
+  o.max_iterations = 2;
+  Eigen::VectorXd x = guess_state(problem, Pose(0.05, 0.15, -0.5));
+  const SolveReport rep = make_forward_backend("ipopt", o)->solve(problem, &x);
+  EXPECT_FALSE(rep.converged());
+  EXPECT_EQ(rep.status, SolveStatus::kIterationLimit) << rep.message;
+  EXPECT_NE(rep.message.find("Maximum_Iterations_Exceeded"), std::string::npos) << rep.message;
+  EXPECT_GT(rep.residual_inf, 1e-10);
+  EXPECT_LE(rep.iterations, 2);
+}
+
+TEST(IpoptBackend, RefusesInvalidOptions) {
+  const Model m = default_model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  ForwardBackendOptions o;
+  o.residual_tolerance = 0.0;
+  Eigen::VectorXd x = guess_state(problem, Pose(0.0, 0.22, 0.0));
+  const SolveReport rep = make_forward_backend("ipopt", o)->solve(problem, &x);
+  EXPECT_EQ(rep.status, SolveStatus::kInvalidOptions);
+  EXPECT_NE(rep.message.find("residual_tolerance"), std::string::npos) << rep.message;
+}
+
+TEST(IpoptBackend, PrintsNothing) {
+  const Model m = default_model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  Eigen::VectorXd x = guess_state(problem, Pose(0.0, 0.22, 0.1));
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
+  make_forward_backend("ipopt")->solve(problem, &x);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(err, "");
+}
+
+// Not a test: iterations and times of ipopt and newton-dense from the same
+// perturbed equilibrium, for the report. Run with
+//   ppcm_ipopt_tests --gtest_also_run_disabled_tests --gtest_filter='*Timing*'
+TEST(IpoptBackend, DISABLED_TimingAgainstNewtonDense) {
+  for (int n : {20, 80}) {
+    const Model m = model_with(n, false);
+    const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+    const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    Eigen::VectorXd start = want;
+    for (int i = 0; i < start.size(); ++i) start(i) += 1e-3 * noise(rng);
+    for (const char* name : {"newton-dense", "ipopt"}) {
+      const auto backend = make_forward_backend(name);
+      for (const char* from : {"perturbed", "guess"}) {
+        const int reps = 20;
+        double t = 0.0;
+        SolveReport rep;
+        for (int k = 0; k < reps; ++k) {
+          Eigen::VectorXd x = std::string(from) == "perturbed"
+                                  ? start
+                                  : guess_state(problem, pose_of(problem, want) + Pose(0.005, -0.005, 0.05));
+          rep = backend->solve(problem, &x);
+          t += rep.time_s;
+        }
+        std::printf("n=%d %-12s from %-9s: %s, %d iterations, |r|_inf %.2e, %.3f ms\n", n, name, from,
+                    rep.converged() ? "converged" : "FAILED", rep.iterations, rep.residual_inf, 1e3 * t / reps);
+      }
+    }
+    for (const char* name : {"newton-dense", "ipopt"}) {
+      ForwardSolveOptions opt;
+      opt.solver = name;
+      const ForwardResult r = solve_forward(m, bent_inputs(), bent_load(), opt);
+      std::printf("n=%d %-12s continuation: %s, %d steps, %d iterations, %.3f ms\n", n, name,
+                  r.report.converged() ? "converged" : "FAILED", r.continuation_steps, r.report.iterations,
+                  1e3 * r.report.time_s);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ppcm
