@@ -1,1 +1,129 @@
+// The Newton iteration itself: quadratic convergence (it needs K_J), the
+// structured elimination against the dense reference, the singular straight
+// configuration, and option checking.
+#include <cmath>
+
 #include <gtest/gtest.h>
+
+#include "ppcm/problems/forward_residual.hpp"
+#include "ppcm/solvers/dense_newton_system.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+
+namespace ppcm {
+namespace {
+
+struct Solved {
+  Model model;
+  Inputs u;
+  Wrench load;
+  Eigen::VectorXd x;
+};
+
+Solved bent_equilibrium(bool axial = false) {
+  Solved s{default_model(), Inputs(), Wrench(1, -2, 0.05), {}};
+  s.model.discretization.axial_compliance = axial;
+  s.u << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2;
+  const ForwardResult r = solve_forward(s.model, s.u, s.load, {});
+  EXPECT_TRUE(r.report.converged()) << r.report.message;
+  s.x = r.state;
+  return s;
+}
+
+// A start a few percent away from the equilibrium in every unknown.
+Eigen::VectorXd perturbed(const Eigen::VectorXd& x, double amount) {
+  Eigen::VectorXd p = x;
+  for (int i = 0; i < p.size(); ++i) p(i) += amount * (0.3 + std::abs(x(i))) * std::sin(1.7 * i + 0.4);
+  return p;
+}
+
+TEST(Newton, ConvergesQuadratically) {
+  for (const char* name : {"newton", "newton-dense"}) {
+    const Solved s = bent_equilibrium();
+    ForwardEquilibrium p(s.model, s.u, s.load);
+    Eigen::VectorXd x = perturbed(s.x, 0.02);
+    const SolveReport rep = make_forward_backend(name)->solve(p, &x);
+    ASSERT_TRUE(rep.converged()) << rep.message;
+    // Wherever the residual is still well above round-off (1e-12) and the
+    // full step was taken, r_{k+1} <= C r_k^2. C depends on the problem's
+    // scaling (~1e2 here); a linearly converging iteration with rate rho has
+    // C = rho / r_k, which passes 1e3 once r_k < 1e-3 rho.
+    int quadratic_steps = 0;
+    for (size_t k = 1; k < rep.history.size(); ++k) {
+      const double r0 = rep.history[k - 1].residual_inf, r1 = rep.history[k].residual_inf;
+      if (r0 < 1e-2 && r1 > 1e-12 && rep.history[k].step_fraction == 1.0) {
+        EXPECT_LT(r1 / (r0 * r0), 1e3) << name << " iteration " << k << ": " << r0 << " -> " << r1;
+        ++quadratic_steps;
+      }
+    }
+    EXPECT_GE(quadratic_steps, 1) << name;
+  }
+}
+
+TEST(Newton, StructuredEliminationTakesTheDenseSteps) {
+  // Same iteration, different linear algebra: the iterates agree to round-off.
+  for (bool axial : {false, true}) {
+    const Solved s = bent_equilibrium(axial);
+    ForwardEquilibrium p(s.model, s.u, s.load);
+    Eigen::VectorXd xs = perturbed(s.x, 0.02), xd = xs;
+    const SolveReport a = make_forward_backend("newton")->solve(p, &xs);
+    const SolveReport b = make_forward_backend("newton-dense")->solve(p, &xd);
+    ASSERT_TRUE(a.converged() && b.converged());
+    ASSERT_EQ(a.history.size(), b.history.size());
+    for (size_t k = 0; k + 1 < a.history.size(); ++k)
+      EXPECT_NEAR(a.history[k].residual_inf, b.history[k].residual_inf, 1e-9 + 1e-6 * b.history[k].residual_inf);
+    EXPECT_LT((xs - xd).lpNorm<Eigen::Infinity>(), 1e-9);
+  }
+}
+
+TEST(Newton, AnswersAtTheSingularStraightConfiguration) {
+  // Home: the Newton matrix is singular (undetermined axial forces). From a
+  // perturbed start the minimum-norm steps still converge, and say so.
+  Model m = default_model();
+  Inputs u;
+  u << -0.04, 0, 0, 0, 0.04, 0;
+  ForwardEquilibrium p(m, u, Wrench::Zero());
+  Eigen::VectorXd x = p.straight_state(Pose(0.001, 0.249, 0.002));
+  for (const char* name : {"newton", "newton-dense"}) {
+    Eigen::VectorXd xi = x;
+    const SolveReport rep = make_forward_backend(name)->solve(p, &xi);
+    ASSERT_TRUE(rep.converged()) << name << ": " << rep.message;
+    bool minimum_norm = false;
+    for (const auto& h : rep.history) minimum_norm |= h.minimum_norm;
+    EXPECT_TRUE(minimum_norm) << name;
+    EXPECT_NEAR(xi(p.layout().pose() + 1), 0.25, 1e-9);
+    EXPECT_FALSE(analyze_forward_state(p, xi).wrenches_unique);
+  }
+}
+
+TEST(Newton, RefusesInvalidOptionsNamingThem) {
+  NewtonOptions o;
+  o.max_iterations = 0;
+  std::string why;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("max_iterations"), std::string::npos);
+  o = NewtonOptions();
+  o.residual_tolerance = -1;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("residual_tolerance"), std::string::npos);
+  const Solved s = bent_equilibrium();
+  ForwardEquilibrium p(s.model, s.u, s.load);
+  ForwardResidual res(p);
+  DenseNewtonSystem sys(res, 1e-12);
+  Eigen::VectorXd x = s.x;
+  const SolveReport rep = newton_solve(sys, o, &x);
+  EXPECT_EQ(rep.status, SolveStatus::kInvalidOptions);
+}
+
+TEST(Newton, IterationLimitIsAFailureNotAnAnswer) {
+  const Solved s = bent_equilibrium();
+  ForwardEquilibrium p(s.model, s.u, s.load);
+  ForwardBackendOptions o;
+  o.max_iterations = 1;
+  Eigen::VectorXd x = perturbed(s.x, 0.2);
+  const SolveReport rep = make_forward_backend("newton", o)->solve(p, &x);
+  EXPECT_EQ(rep.status, SolveStatus::kIterationLimit);
+  EXPECT_NE(rep.message.find("1 iterations"), std::string::npos) << rep.message;
+}
+
+}  // namespace
+}  // namespace ppcm

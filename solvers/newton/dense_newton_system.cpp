@@ -1,24 +1,20 @@
 #include "ppcm/solvers/dense_newton_system.hpp"
 
+#include "equilibrated_solve.hpp"
+
 namespace ppcm {
+
+struct DenseNewtonSystem::Solver : EquilibratedSolve<Eigen::MatrixXd> {};
+
+DenseNewtonSystem::DenseNewtonSystem(Residual& residual, double singular_rcond)
+    : residual_(residual), singular_rcond_(singular_rcond), solver_(std::make_unique<Solver>()) {}
+DenseNewtonSystem::~DenseNewtonSystem() = default;
 
 bool DenseNewtonSystem::step(const Eigen::VectorXd& x, const Eigen::VectorXd& r, Eigen::VectorXd* dx,
                              NewtonStep* info) {
+  if (residual_.num_residuals() != residual_.num_unknowns()) return false;
   if (!residual_.evaluate(x, &scratch_, &J_) || !J_.allFinite()) return false;
-  if (J_.rows() == J_.cols()) {
-    lu_.compute(J_);
-    if (lu_.rcond() > singular_rcond_) {
-      *dx = lu_.solve(-r);
-      info->minimum_norm = false;
-      info->predicted_merit = 0.0;
-      return true;
-    }
-  }
-  cod_.setThreshold(singular_rcond_);
-  cod_.compute(J_);
-  *dx = cod_.solve(-r);
-  info->minimum_norm = cod_.rank() < std::min(J_.rows(), J_.cols());
-  info->predicted_merit = 0.5 * (r + J_ * *dx).squaredNorm();
+  solver_->solve(J_, -r, singular_rcond_, dx, info);
   return true;
 }
 

@@ -54,18 +54,7 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
   b_.segment<3>(9) = -r.segment<3>(L.platform_row());
 
   Eigen::Matrix<double, 12, 1> z;
-  lu_.compute(A_);
-  if (lu_.rcond() > singular_rcond_) {
-    z = lu_.solve(b_);
-    info->minimum_norm = false;
-    info->predicted_merit = 0.0;
-  } else {
-    cod_.setThreshold(singular_rcond_);
-    cod_.compute(A_);
-    z = cod_.solve(b_);
-    info->minimum_norm = true;
-    info->predicted_merit = 0.5 * (A_ * z - b_).squaredNorm();
-  }
+  reduced_solve_.solve(A_, b_, singular_rcond_, &z, info);
   dx->resize(L.size());
   for (int j = 0; j < kNumLimbs; ++j) {
     dx->segment<3>(L.wrench(j)) = z.segment<3>(3 * j);

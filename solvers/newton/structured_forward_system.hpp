@@ -7,8 +7,8 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/LU>
-#include <Eigen/QR>
+
+#include "equilibrated_solve.hpp"
 
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/solvers/newton.hpp"
@@ -36,8 +36,7 @@ class StructuredForwardSystem final : public NewtonSystem {
   std::array<Eigen::VectorXd, kNumLimbs> y_;             // (K_p - K_J)^-1 r_theta
   Eigen::Matrix<double, 12, 12> A_;
   Eigen::Matrix<double, 12, 1> b_;
-  Eigen::PartialPivLU<Eigen::Matrix<double, 12, 12>> lu_;
-  Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix<double, 12, 12>> cod_;
+  EquilibratedSolve<Eigen::Matrix<double, 12, 12>> reduced_solve_;
 };
 
 }  // namespace ppcm

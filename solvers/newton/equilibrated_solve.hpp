@@ -1,0 +1,49 @@
+// A square linear solve that first equilibrates rows and columns (the
+// forward Jacobian mixes N m/rad bending with ~1e8 N/m axial stiffness and
+// metre-sized closure rows, so its raw condition number says little), then
+// takes LU where the scaled matrix is regular and the minimum-norm
+// least-squares solution (complete orthogonal decomposition) where it is not.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <Eigen/QR>
+
+#include "ppcm/solvers/newton.hpp"
+
+namespace ppcm {
+
+template <typename Matrix>
+class EquilibratedSolve {
+ public:
+  using Vector = Eigen::Matrix<double, Matrix::RowsAtCompileTime, 1>;
+
+  // Solves A x = b; fills info (minimum_norm, predicted merit 1/2 |A x - b|^2).
+  void solve(const Matrix& A, const Vector& b, double singular_rcond, Vector* x, NewtonStep* info) {
+    row_ = A.cwiseAbs().rowwise().maxCoeff().cwiseMax(1e-300).cwiseInverse();
+    scaled_ = row_.asDiagonal() * A;
+    col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().cwiseMax(1e-300).cwiseInverse();
+    scaled_ = scaled_ * col_.asDiagonal();
+    rhs_ = row_.cwiseProduct(b);
+    lu_.compute(scaled_);
+    if (lu_.rcond() > singular_rcond) {
+      *x = col_.cwiseProduct(lu_.solve(rhs_));
+      info->minimum_norm = false;
+      info->predicted_merit = 0.0;
+      return;
+    }
+    cod_.setThreshold(singular_rcond);
+    cod_.compute(scaled_);
+    *x = col_.cwiseProduct(cod_.solve(rhs_));
+    info->minimum_norm = true;
+    info->predicted_merit = 0.5 * (A * *x - b).squaredNorm();
+  }
+
+ private:
+  Vector row_, col_, rhs_;
+  Matrix scaled_;
+  Eigen::PartialPivLU<Matrix> lu_;
+  Eigen::CompleteOrthogonalDecomposition<Matrix> cod_;
+};
+
+}  // namespace ppcm
