@@ -1,1 +1,175 @@
+// `ppcm` run as a user runs it (INTERFACE.md): exit codes 0/1/2, one line on
+// stderr naming the bad value, exactly one JSON object with --json.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+struct Outcome {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string temp_path(const std::string& name) {
+  return (testing::TempDir().empty() ? std::string("/tmp/") : testing::TempDir()) + "ppcm_cli_" + name;
+}
+
+Outcome run(const std::string& args) {
+  const std::string err_file = temp_path("stderr.txt");
+  const std::string cmd = std::string(PPCM_BINARY) + " " + args + " 2>" + err_file;
+  Outcome r;
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  std::stringstream ss;
+  ss << e.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+void expect_refused(const std::string& args, const std::string& named) {
+  const Outcome r = run(args);
+  EXPECT_EQ(r.code, 2) << args << "\nstdout: " << r.out << "\nstderr: " << r.err;
+  EXPECT_NE(r.err.find(named), std::string::npos) << args << "\nstderr: " << r.err;
+  // One line on stderr, nothing that looks like an answer on stdout.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string path = temp_path(name);
+  std::ofstream(path) << text;
+  return path;
+}
+
+const std::string kBent = "--inputs -0.06,0.3,0,0.1,0.05,-0.2 --load 1,-2,0.05";
+
+TEST(Cli, ModelPrintsTheDefaultThatReadsBack) {
+  const Outcome r = run("model");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(j["links"]["length"].template get<double>(), 0.25);
+  EXPECT_EQ(j["discretization"]["segments"].get<int>(), 20);
+  const std::string path = write_file("default.json", r.out);
+  const Outcome again = run("model --model " + path);
+  EXPECT_EQ(again.code, 0);
+  EXPECT_EQ(nlohmann::json::parse(again.out), j);
+}
+
+TEST(Cli, ForwardJsonHasTheInterfaceKeys) {
+  const Outcome r = run("forward --json " + kBent);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);  // exactly one object: parse fails on trailing text
+  for (const char* key : {"status", "message", "pose", "tip_wrenches", "compliance", "stiffness", "stable",
+                          "stability_margin", "limb_order", "bending", "solver", "segments", "iterations",
+                          "residual_inf", "solve_time_s", "limbs"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["status"], "converged");
+  EXPECT_EQ(j["solver"], "newton");
+  EXPECT_EQ(j["limb_order"], "1-2-3");
+  EXPECT_EQ(j["limbs"].size(), 3u);
+  EXPECT_EQ(j["limbs"][0]["joint_angles"].size(), 20u);
+  EXPECT_EQ(j["limbs"][0]["points"].size(), 22u);  // base, 20 joints, tip
+  // The platform balances the strips: the load equals the sum of the tip
+  // wrenches' forces (the wrenches act on the strips, the platform gets -F).
+  double fx = 0, fy = 0;
+  for (const auto& w : j["tip_wrenches"]) {
+    fx += w[0].template get<double>();
+    fy += w[1].template get<double>();
+  }
+  EXPECT_NEAR(fx, 1.0, 1e-9);
+  EXPECT_NEAR(fy, -2.0, 1e-9);
+  // The first strip starts at its base point, on the rail at q1.
+  EXPECT_NEAR(j["limbs"][0]["points"][0][0].template get<double>(), -0.06, 1e-12);
+  EXPECT_NEAR(j["limbs"][0]["points"][0][1].template get<double>(), 0.0, 1e-12);
+}
+
+TEST(Cli, TextOutputForPeople) {
+  const Outcome r = run("forward " + kBent);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("status      converged"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stiffness"), std::string::npos);
+  EXPECT_NE(r.out.find("stable"), std::string::npos);
+}
+
+TEST(Cli, SegmentsAndAxialComplianceOverrideTheModel) {
+  const Outcome r = run(std::string("forward --json --segments 7 --axial-compliance ") + kBent);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["segments"], 7);
+  EXPECT_EQ(j["limbs"][1]["joint_angles"].size(), 7u);
+  EXPECT_EQ(j["axial_compliance"], true);
+}
+
+TEST(Cli, BadInputIsRefusedNamingTheValue) {
+  expect_refused("forward --inputs -0.04,0,0,0,0.04", "--inputs");             // five values
+  expect_refused("forward --inputs -0.04,0,0,0,0.04,0,1", "got 7");
+  expect_refused("forward --inputs -0.04,abc,0,0,0.04,0", "'abc'");
+  expect_refused("forward --inputs -0.04,nan,0,0,0.04,0", "'nan'");
+  expect_refused("forward --inputs -0.04,0,0,0,0.04,inf", "'inf'");
+  expect_refused("forward --inputs '-0.04, 0,0,0,0.04,0'", "' 0'");
+  expect_refused("forward --inputs 0.5,0,0,0,0.04,0", "q1 = 0.5");
+  expect_refused("forward --inputs -0.04,0,0,3,0.04,0", "psi2 = 3");
+  expect_refused(std::string("forward --segments 0 ") + kBent, "'0'");
+  expect_refused(std::string("forward --segments 5001 ") + kBent, "'5001'");
+  expect_refused(std::string("forward --load 1,2 ") + kBent.substr(0, 37), "--load");
+  expect_refused(std::string("forward --solver bogus ") + kBent, "'bogus'");
+  expect_refused(std::string("forward --no-such-flag ") + kBent, "--no-such-flag");
+  expect_refused("forward", "--inputs");
+  expect_refused("forward --guess-pose 0,0.2 --inputs -0.04,0,0,0,0.04,0", "--guess-pose");
+}
+
+TEST(Cli, BrokenModelFilesAreRefusedNamingTheKey) {
+  const Outcome model = run("model");
+  auto j = nlohmann::json::parse(model.out);
+  j["links"]["length"] = -0.25;
+  expect_refused("model --model " + write_file("negative.json", j.dump()), "links.length");
+  j = nlohmann::json::parse(model.out);
+  j["rails"][1]["direction"] = {0, 0};
+  expect_refused("forward --inputs -0.04,0,0,0,0.04,0 --model " + write_file("rail.json", j.dump()),
+                 "rails[1].direction");
+  j = nlohmann::json::parse(model.out);
+  j["limits"]["prismatic"] = {0.2, -0.2};
+  expect_refused("model --model " + write_file("limits.json", j.dump()), "limits.prismatic");
+  j = nlohmann::json::parse(model.out);
+  j.erase("platform");
+  expect_refused("model --model " + write_file("missing.json", j.dump()), "platform");
+  expect_refused("model --model " + write_file("syntax.json", "{\"links\": "), "syntax.json");
+  expect_refused("model --model /nonexistent/model.json", "/nonexistent/model.json");
+}
+
+TEST(Cli, UnreachableInputsExitOneWithAStatusAndNoPose) {
+  auto j = nlohmann::json::parse(run("model").out);
+  j["limits"]["prismatic"] = {-1.0, 1.0};
+  const std::string path = write_file("long_rails.json", j.dump());
+  const Outcome r = run("forward --json --inputs -0.6,0,0,0,0.6,0 --model " + path);
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto out = nlohmann::json::parse(r.out);
+  EXPECT_NE(out["status"], "converged");
+  EXPECT_FALSE(out["message"].get<std::string>().empty());
+  EXPECT_TRUE(out["pose"].is_null());
+  EXPECT_TRUE(out["stiffness"].is_null());
+  EXPECT_TRUE(out["tip_wrenches"].is_null());
+}
+
+TEST(Cli, GuessPoseStartsFromThere) {
+  const Outcome r = run(std::string("forward --json --guess-pose 0,0.248,0.02 ") + kBent);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const Outcome c = run("forward --json " + kBent);
+  const auto a = nlohmann::json::parse(r.out), b = nlohmann::json::parse(c.out);
+  EXPECT_EQ(a["continuation_steps"], 0);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(a["pose"][i].template get<double>(), b["pose"][i].template get<double>(), 1e-9);
+}
+
+}  // namespace

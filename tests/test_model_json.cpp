@@ -77,7 +77,7 @@ TEST(ModelJson, DefaultRoundTripsExactly) {
   expect_same(ppcm::model_from_json(j), m);
   // Through text too: that is how users copy the template.
   expect_same(ppcm::model_from_json(json::parse(j.dump(2))), m);
-  EXPECT_EQ(ppcm::model_to_json(ppcm::model_from_json(j)), j);
+  EXPECT_EQ(json(ppcm::model_to_json(ppcm::model_from_json(j))), j);
 }
 
 TEST(ModelJson, DefaultPrintsTheValuesOfModelMd) {

@@ -33,6 +33,11 @@ using se2::Vec2;
 constexpr double kStep = 1e-6;
 constexpr double kFdTol = 1e-7;     // see the header comment
 constexpr double kExactTol = 1e-12;  // identities: only round-off of O(1) values
+// Identities through the closed-form Jacobians: their translation column
+// divides a cancelling difference by theta^2, which at a random |theta| of
+// ~5e-3 already costs eps / theta^2 ~ 1e-11. This bound tests the identities,
+// not that accuracy (Se2SmallAngles.ClosedFormsAreAccurate... does).
+constexpr double kClosedFormTol = 1e-10;
 constexpr int kRandomPoints = 20;
 
 // |a - b| <= atol + rtol |b| entrywise; on failure names the worst entry.
@@ -266,15 +271,15 @@ TEST(Se2Identities, JacobiansAndInverses) {
   for (int n = 0; n < kRandomPoints; ++n) {
     const Tangent tau = s.tangent();
     const Jac Jr = se2::right_jacobian(tau), Jl = se2::left_jacobian(tau);
-    EXPECT_TRUE(matrices_near(Jr * se2::right_jacobian_inverse(tau), Jac::Identity(), kExactTol));
-    EXPECT_TRUE(matrices_near(Jl * se2::left_jacobian_inverse(tau), Jac::Identity(), kExactTol));
-    EXPECT_TRUE(matrices_near(Jl, se2::right_jacobian(-tau), kExactTol));
-    EXPECT_TRUE(matrices_near(se2::adjoint(se2::exp(tau)), Jl * se2::right_jacobian_inverse(tau), kExactTol));
+    EXPECT_TRUE(matrices_near(Jr * se2::right_jacobian_inverse(tau), Jac::Identity(), kClosedFormTol));
+    EXPECT_TRUE(matrices_near(Jl * se2::left_jacobian_inverse(tau), Jac::Identity(), kClosedFormTol));
+    EXPECT_TRUE(matrices_near(Jl, se2::right_jacobian(-tau), kClosedFormTol));
+    EXPECT_TRUE(matrices_near(se2::adjoint(se2::exp(tau)), Jl * se2::right_jacobian_inverse(tau), kClosedFormTol));
     Jac J_exp, J_log;
     se2::exp(tau, &J_exp);
     se2::log(se2::exp(tau), &J_log);
     EXPECT_TRUE(matrices_near(J_exp, Jr, 0.0));
-    EXPECT_TRUE(matrices_near(J_log, se2::right_jacobian_inverse(tau), kExactTol));
+    EXPECT_TRUE(matrices_near(J_log, se2::right_jacobian_inverse(tau), kClosedFormTol));
   }
 }
 
@@ -329,10 +334,10 @@ TEST(Se2SmallAngles, JacobiansOnTheTaylorBranch) {
       EXPECT_TRUE(matrices_near(se2::log(g), tau, kExactTol));
       EXPECT_TRUE(matrices_near(g.matrix(), series_exp(se2::hat(tau)), kExactTol));
       EXPECT_TRUE(matrices_near(se2::right_jacobian(tau) * se2::right_jacobian_inverse(tau), Jac::Identity(),
-                                kExactTol));
-      EXPECT_TRUE(matrices_near(se2::left_jacobian(tau), se2::right_jacobian(-tau), kExactTol));
+                                kClosedFormTol));
+      EXPECT_TRUE(matrices_near(se2::left_jacobian(tau), se2::right_jacobian(-tau), kClosedFormTol));
       EXPECT_TRUE(matrices_near(se2::adjoint(g), se2::left_jacobian(tau) * se2::right_jacobian_inverse(tau),
-                                kExactTol));
+                                kClosedFormTol));
     }
   }
 }
@@ -357,9 +362,11 @@ Jac series_right_jacobian(const Tangent& tau) {
 
 // Just above the Taylor threshold the closed forms are still used; they must
 // remain as accurate as the series there (the series' own truncation is
-// below 1e-20 for theta <= 1e-4). The bound 1e-9 is what a closed form that
-// avoids the cancellation in (cos t - 1)/t^2 (e.g. via sin(t/2)^2) achieves
-// with margin; it is loose enough for any correct implementation.
+// below 1e-20 for theta <= 1e-4). Evaluated naively, (cos t - 1)/t^2 and
+// (t - sin t)/t^2 lose eps/t^2 (1e-4 at t = 1e-6); written without the
+// cancellation (1 - cos t = 2 sin^2(t/2), a series for t - sin t at small t)
+// they are exact to ~1e-16, so 1e-9 (and 1e-12 for exp's translation, which
+// loses eps/t) is loose for any correct implementation.
 TEST(Se2SmallAngles, ClosedFormsAreAccurateJustAboveTheTaylorBranch) {
   Sampler s(42);
   for (double th : {1.0001e-6, 3e-6, 1e-5, 1e-4, -2e-6}) {
@@ -392,7 +399,7 @@ TEST(Se2NearPi, JacobiansAndRoundTrip) {
       EXPECT_TRUE(matrices_near(se2::log(g), tau, kExactTol));
       EXPECT_TRUE(matrices_near(g.matrix(), series_exp(se2::hat(tau)), kExactTol));
       EXPECT_TRUE(matrices_near(se2::adjoint(g), se2::left_jacobian(tau) * se2::right_jacobian_inverse(tau),
-                                kExactTol));
+                                kClosedFormTol));
       Jac J_inv;
       se2::inverse(g, &J_inv);
       EXPECT_TRUE(

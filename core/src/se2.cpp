@@ -7,21 +7,28 @@
 namespace ppcm::se2 {
 namespace {
 
-// Below this angle the closed forms are replaced by their Taylor series.
-constexpr double kSmallAngle = 1e-6;
+// The coefficients of exp and its Jacobians, written so that none cancels:
+//   A = sin(t)/t,  c1 = (1 - cos t)/t^2 = 2 sin^2(t/2)/t^2,  c2 = (t - sin t)/t^2,
+// with series where the closed forms divide by a vanishing t.
+struct Coefficients {
+  double A, c1, c2;
+};
+Coefficients coefficients(double t) {
+  const double t2 = t * t;
+  Coefficients c;
+  if (std::abs(t) < 1e-4) {
+    c.A = 1.0 - t2 / 6.0;
+    c.c1 = 0.5 - t2 / 24.0;
+  } else {
+    const double h = std::sin(0.5 * t) / t;
+    c.A = std::sin(t) / t;
+    c.c1 = 2.0 * h * h;
+  }
+  c.c2 = std::abs(t) < 1e-2 ? t / 6.0 - t * t2 / 120.0 + t * t2 * t2 / 5040.0 : (t - std::sin(t)) / t2;
+  return c;
+}
 
 double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-
-// V(theta) with exp(tau).t = V rho; as [[A, -B], [B, A]].
-void v_coefficients(double th, double* A, double* B) {
-  if (std::abs(th) < kSmallAngle) {
-    *A = 1.0 - th * th / 6.0;
-    *B = th / 2.0;
-  } else {
-    *A = std::sin(th) / th;
-    *B = (1.0 - std::cos(th)) / th;
-  }
-}
 
 }  // namespace
 
@@ -51,16 +58,16 @@ SE2 inverse(const SE2& g, Jac* J_ginv_g) {
 }
 
 SE2 exp(const Tangent& tau, Jac* J_g_tau) {
-  double A, B;
-  v_coefficients(tau(2), &A, &B);
+  const Coefficients k = coefficients(tau(2));
+  const double A = k.A, B = k.c1 * tau(2);  // V = [[A, -B], [B, A]]
   if (J_g_tau) *J_g_tau = right_jacobian(tau);
   return {Vec2(A * tau(0) - B * tau(1), B * tau(0) + A * tau(1)), tau(2)};
 }
 
 Tangent log(const SE2& g, Jac* J_tau_g) {
   const double th = wrap_angle(g.angle);
-  double A, B;
-  v_coefficients(th, &A, &B);
+  const Coefficients k = coefficients(th);
+  const double A = k.A, B = k.c1 * th;
   const double d = A * A + B * B;  // det V > 0 for |theta| <= pi
   Tangent tau((A * g.t.x() + B * g.t.y()) / d, (-B * g.t.x() + A * g.t.y()) / d, th);
   if (J_tau_g) *J_tau_g = right_jacobian_inverse(tau);
@@ -97,45 +104,27 @@ Jac small_adjoint(const Tangent& xi) {
 
 Jac right_jacobian(const Tangent& tau) {
   const double x = tau(0), y = tau(1), th = tau(2);
+  const Coefficients k = coefficients(th);
   Jac J = Jac::Identity();
-  if (std::abs(th) < kSmallAngle) {
-    J(0, 0) = 1.0 - th * th / 6.0;
-    J(0, 1) = th / 2.0;
-    J(1, 0) = -th / 2.0;
-    J(1, 1) = 1.0 - th * th / 6.0;
-    J(0, 2) = -y / 2.0 + th * x / 6.0;
-    J(1, 2) = x / 2.0 + th * y / 6.0;
-    return J;
-  }
-  const double s = std::sin(th), c = std::cos(th), th2 = th * th;
-  J(0, 0) = s / th;
-  J(0, 1) = (1.0 - c) / th;
-  J(1, 0) = (c - 1.0) / th;
-  J(1, 1) = s / th;
-  J(0, 2) = (th * x - y + y * c - x * s) / th2;
-  J(1, 2) = (x + th * y - x * c - y * s) / th2;
+  J(0, 0) = k.A;
+  J(0, 1) = k.c1 * th;
+  J(1, 0) = -k.c1 * th;
+  J(1, 1) = k.A;
+  J(0, 2) = x * k.c2 - y * k.c1;  // (th x - y + y cos - x sin) / th^2
+  J(1, 2) = x * k.c1 + y * k.c2;  // (x + th y - x cos - y sin) / th^2
   return J;
 }
 
 Jac left_jacobian(const Tangent& tau) {
   const double x = tau(0), y = tau(1), th = tau(2);
+  const Coefficients k = coefficients(th);
   Jac J = Jac::Identity();
-  if (std::abs(th) < kSmallAngle) {
-    J(0, 0) = 1.0 - th * th / 6.0;
-    J(0, 1) = -th / 2.0;
-    J(1, 0) = th / 2.0;
-    J(1, 1) = 1.0 - th * th / 6.0;
-    J(0, 2) = y / 2.0 + th * x / 6.0;
-    J(1, 2) = -x / 2.0 + th * y / 6.0;
-    return J;
-  }
-  const double s = std::sin(th), c = std::cos(th), th2 = th * th;
-  J(0, 0) = s / th;
-  J(0, 1) = (c - 1.0) / th;
-  J(1, 0) = (1.0 - c) / th;
-  J(1, 1) = s / th;
-  J(0, 2) = (th * x + y - y * c - x * s) / th2;
-  J(1, 2) = (-x + th * y + x * c - y * s) / th2;
+  J(0, 0) = k.A;
+  J(0, 1) = -k.c1 * th;
+  J(1, 0) = k.c1 * th;
+  J(1, 1) = k.A;
+  J(0, 2) = x * k.c2 + y * k.c1;   // (th x + y - y cos - x sin) / th^2
+  J(1, 2) = -x * k.c1 + y * k.c2;  // (-x + th y + x cos - y sin) / th^2
   return J;
 }
 
