@@ -1,0 +1,9 @@
+find_package(benchmark REQUIRED)
+
+# Forward solve time per backend, segments and start (Google Benchmark).
+add_executable(ppcm_forward_benchmarks forward_benchmarks.cpp)
+target_link_libraries(ppcm_forward_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+
+# Success rate and agreement of each backend over seeded random inputs.
+add_executable(ppcm_convergence_study convergence_study.cpp)
+target_link_libraries(ppcm_convergence_study PRIVATE ppcm::solvers nlohmann_json::nlohmann_json)

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Short benchmark run + convergence study, then the floors of floors.json.
+# Usage: ci_check.sh BIN_DIR
+set -euo pipefail
+bin="$1"
+here="$(cd "$(dirname "$0")" && pwd)"
+out="$(mktemp -d)"
+"$bin/ppcm_forward_benchmarks" --benchmark_min_time=0.05 \
+  --benchmark_filter='^forward/[^/]+/warm/(20|40)$' \
+  --benchmark_out="$out/bench.json" --benchmark_out_format=json > "$out/bench.txt"
+"$bin/ppcm_convergence_study" --samples 200 --seed 1 --json "$out/study.json"
+/usr/bin/python3 "$here/report.py" check "$out/bench.json" "$out/study.json" "$here/floors.json"

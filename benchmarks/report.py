@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""Turn ppcm's benchmark output into tables, a plot and a floors check.
+
+  report.py table BENCH.json              markdown: time per backend/start/n, ratio to newton-dense
+  report.py plot BENCH.json OUT.png       log-log time against n (needs matplotlib)
+  report.py check BENCH.json STUDY.json FLOORS.json
+                                          exit 1 when a ratio or a success rate is below its floor
+
+BENCH.json is Google Benchmark's --benchmark_out (format json) of
+ppcm_forward_benchmarks; STUDY.json the --json of ppcm_convergence_study.
+Ratios compare runs of the same file only: the machine is shared and noisy,
+so absolute times from different runs mean little.
+"""
+import json
+import sys
+from collections import defaultdict
+
+
+def load_runs(path):
+    """{(backend, start): {n: row}} from the benchmark JSON."""
+    with open(path) as f:
+        data = json.load(f)
+    runs = defaultdict(dict)
+    for b in data["benchmarks"]:
+        if b.get("run_type", "iteration") != "iteration":
+            continue
+        _, backend, start, n = b["name"].split("/")[:4]
+        runs[(backend, start)][int(n)] = b
+    return data.get("context", {}), runs
+
+
+def seconds(row):
+    scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[row.get("time_unit", "ns")]
+    return row["real_time"] * scale
+
+
+def ratio(runs, backend, start, n, reference="newton-dense"):
+    """How many times faster than the reference (> 1: faster)."""
+    ref = runs.get((reference, start), {}).get(n)
+    row = runs.get((backend, start), {}).get(n)
+    if ref is None or row is None:
+        return None
+    return seconds(ref) / seconds(row)
+
+
+def table(path):
+    context, runs = load_runs(path)
+    ns = sorted({n for rows in runs.values() for n in rows})
+    out = ["Times per solve; in brackets the speed-up over newton-dense in the same run "
+           "(ok = converged to the same equilibrium).", "",
+           "| backend | start | " + " | ".join(f"n = {n}" for n in ns) + " |",
+           "|---|---|" + "---|" * len(ns)]
+    for (backend, start) in sorted(runs):
+        cells = []
+        for n in ns:
+            row = runs[(backend, start)].get(n)
+            if row is None:
+                cells.append("")
+                continue
+            t = seconds(row)
+            text = f"{t * 1e3:.3g} ms" if t >= 1e-3 else f"{t * 1e6:.3g} us"
+            r = ratio(runs, backend, start, n)
+            if r is not None and backend != "newton-dense":
+                text += f" ({r:.3g}x)"
+            if not row.get("same_equilibrium", 0):
+                text += " FAILED" if not row.get("converged", 0) else " other"
+            cells.append(text)
+        out.append(f"| {backend} | {start} | " + " | ".join(cells) + " |")
+    cpu = context.get("num_cpus"), context.get("mhz_per_cpu")
+    out += ["", f"Machine: {cpu[0]} CPUs at {cpu[1]} MHz; {context.get('date', '')}."]
+    print("\n".join(out))
+
+
+def plot(path, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    _, runs = load_runs(path)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for (backend, start), rows in sorted(runs.items()):
+        if start != "warm":
+            continue
+        ns = sorted(rows)
+        ax.loglog(ns, [seconds(rows[n]) for n in ns], "o-", label=backend)
+    ns = sorted({n for rows in runs.values() for n in rows})
+    ax.loglog(ns, [1e-6 * n for n in ns], "k:", label="~ n")
+    ax.loglog(ns, [1e-8 * n ** 3 for n in ns], "k--", label="~ n^3")
+    ax.set_xlabel("segments per strip n")
+    ax.set_ylabel("time per forward solve [s] (warm start)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+
+
+def check(bench_path, study_path, floors_path):
+    _, runs = load_runs(bench_path)
+    with open(floors_path) as f:
+        floors = json.load(f)
+    with open(study_path) as f:
+        study = json.load(f)
+    failures = []
+    for floor in floors["speedups"]:
+        r = ratio(runs, floor["backend"], floor["start"], floor["n"], floor.get("against", "newton-dense"))
+        label = f"{floor['backend']} vs {floor.get('against', 'newton-dense')} at n = {floor['n']} ({floor['start']})"
+        if r is None:
+            failures.append(f"{label}: not measured")
+        elif r < floor["min"]:
+            failures.append(f"{label}: {r:.3g}x, floor {floor['min']}x")
+        else:
+            print(f"ok   {label}: {r:.3g}x (floor {floor['min']}x)")
+    rates = {row["backend"]: row for row in study["results"]}
+    for backend, minimum in floors["success_rates"].items():
+        row = rates.get(backend)
+        if row is None:
+            failures.append(f"success rate of {backend}: not measured")
+        elif row["success_rate"] < minimum:
+            failures.append(f"success rate of {backend}: {row['success_rate']:.3f}, floor {minimum}")
+        else:
+            print(f"ok   success rate of {backend}: {row['success_rate']:.3f} (floor {minimum})")
+    for f in failures:
+        print("FAIL " + f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) >= 3 and sys.argv[1] == "table":
+        table(sys.argv[2])
+    elif len(sys.argv) >= 4 and sys.argv[1] == "plot":
+        plot(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) >= 5 and sys.argv[1] == "check":
+        sys.exit(check(sys.argv[2], sys.argv[3], sys.argv[4]))
+    else:
+        print(__doc__)
+        sys.exit(2)
