@@ -3,6 +3,7 @@ add_library(ppcm_cli STATIC
   cli/arguments.cpp
   cli/forward_output.cpp
   cli/commands.cpp
+  cli/inverse_output.cpp
 )
 target_include_directories(ppcm_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(ppcm_cli PUBLIC ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)

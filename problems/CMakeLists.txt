@@ -6,6 +6,9 @@ add_library(ppcm_problems
   src/equilibrium_analysis.cpp
   src/cantilever.cpp
   src/state_conversion.cpp
+  src/inverse_equilibrium.cpp
+  src/inverse_objectives.cpp
+  src/compliance_sensitivity.cpp
 )
 add_library(ppcm::problems ALIAS ppcm_problems)
 target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -5,6 +5,8 @@ add_library(ppcm_solver_newton
   newton/newton.cpp
   newton/dense_newton_system.cpp
   newton/structured_forward_system.cpp
+  newton/limb_elimination.cpp
+  newton/inverse_newton.cpp
   newton/newton_backends.cpp
 )
 target_include_directories(ppcm_solver_newton PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -18,6 +20,7 @@ add_library(ppcm_solvers
   common/solve_report.cpp
   common/registry.cpp
   common/forward_solve.cpp
+  common/inverse_solve.cpp
 )
 add_library(ppcm::solvers ALIAS ppcm_solvers)
 target_include_directories(ppcm_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -7,6 +7,9 @@
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/core/model_json.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
+#include "ppcm/problems/inverse_objectives.hpp"
+#include "inverse_output.hpp"
 
 namespace ppcm::cli {
 
@@ -55,8 +58,55 @@ void add_inverse_options(CLI::App* cmd, InverseArgs& a) {
   cmd->add_option("--solver", a.solver, "backend");
 }
 
-int run_inverse(const Model&, const CommonOptions&, const InverseArgs&, std::ostream&) {
-  throw UsageError("inverse: not available yet in this build");
+int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& a, std::ostream& out) {
+  const Pose pose = parse_vector("--pose", a.pose, 3);
+  const Wrench load = a.load ? Wrench(parse_vector("--load", *a.load, 3)) : Wrench::Zero();
+  InverseSolveOptions opt;
+  if (a.start_inputs) {
+    opt.start_inputs = Inputs(parse_vector("--start-inputs", *a.start_inputs, 6));
+    check_inputs(model, *opt.start_inputs);
+  }
+  const double length = characteristic_length(model);
+  std::unique_ptr<InverseObjective> objective;
+  if (a.objective == "nearest") {
+    objective = make_nearest_objective(opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs, length);
+  } else if (a.objective == "min-energy") {
+    objective = make_min_energy_objective();
+  } else if (a.objective == "target-stiffness") {
+    if (!a.target_stiffness) throw UsageError("--objective target-stiffness needs --target-stiffness k11,...,k33");
+    const Eigen::VectorXd k = parse_vector("--target-stiffness", *a.target_stiffness, 9);
+    const Eigen::Matrix3d K = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
+    if ((K - K.transpose()).norm() > 1e-9 * K.norm())
+      throw UsageError("--target-stiffness must be symmetric (a stiffness is); got '" + *a.target_stiffness + "'");
+    if (K.norm() == 0) throw UsageError("--target-stiffness must not be zero");
+    objective = make_target_stiffness_objective(K, length);
+  } else if (a.objective == "max-stiffness") {
+    if (!a.direction) throw UsageError("--objective max-stiffness needs --direction dx,dy,dphi");
+    const Eigen::Vector3d d = parse_vector("--direction", *a.direction, 3);
+    if (d.norm() == 0) throw UsageError("--direction must not be zero (got '" + *a.direction + "')");
+    objective = make_max_stiffness_objective(d, length);
+  } else {
+    throw UsageError("--objective: unknown objective '" + a.objective +
+                     "' (known: nearest, min-energy, target-stiffness, max-stiffness)");
+  }
+  if (a.direction && a.objective != "max-stiffness") throw UsageError("--direction goes with --objective max-stiffness");
+  if (a.target_stiffness && a.objective != "target-stiffness")
+    throw UsageError("--target-stiffness goes with --objective target-stiffness");
+  if (!a.solver.empty()) {
+    const auto names = inverse_backend_names();
+    if (std::find(names.begin(), names.end(), a.solver) == names.end()) {
+      std::string known;
+      for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+      throw UsageError("--solver: unknown inverse solver '" + a.solver + "' (known: " + known + ")");
+    }
+    if (!make_inverse_backend(a.solver)->supports(*objective))
+      throw UsageError("--solver " + a.solver + " does not solve the objective '" + a.objective + "'");
+  }
+  opt.solver = a.solver;
+  const InverseResult r = solve_inverse(model, pose, load, *objective, opt);
+  out << (common.json ? inverse_json(model, load, *objective, r).dump() + "\n"
+                      : inverse_text(inverse_json(model, load, *objective, r)));
+  return r.report.converged() ? 0 : 1;
 }
 
 }  // namespace ppcm::cli

@@ -41,8 +41,9 @@ Eigen::Vector3d ForwardEquilibrium::spatial_load(const Pose& pose) const {
   return {load_(0), load_(1), pose(0) * load_(1) - pose(1) * load_(0) + load_(2)};
 }
 
-bool ForwardEquilibrium::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd* residual,
-                                  Eigen::MatrixXd* jacobian, ForwardData& d) const {
+bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd& x, Eigen::VectorXd* residual,
+                                     Eigen::MatrixXd* jacobian, Eigen::MatrixXd* input_jacobian,
+                                     ForwardData& d) const {
   if (!x.allFinite()) return false;
   const ForwardLayout& L = layout_;
   const int np = L.np;
@@ -56,10 +57,11 @@ bool ForwardEquilibrium::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd* res
 
   if (residual) residual->resize(L.size());
   if (jacobian) jacobian->setZero(L.size(), L.size());
+  if (input_jacobian) input_jacobian->setZero(L.size(), 6);
   for (int j = 0; j < kNumLimbs; ++j) {
     const LimbChain& chain = chains_[j];
-    d.joints[j](0) = prismatic_input(inputs_, j);
-    d.joints[j](1) = revolute_input(inputs_, j);
+    d.joints[j](0) = prismatic_input(inputs, j);
+    d.joints[j](1) = revolute_input(inputs, j);
     d.joints[j].tail(np) = x.segment(L.theta(j), np);
     limb_forward_kinematics(chain, d.joints[j], &d.kin[j]);
 
@@ -77,15 +79,23 @@ bool ForwardEquilibrium::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd* res
       residual->segment(L.joint_row(j), np) =
           chain.passive_stiffness.cwiseProduct(x.segment(L.theta(j), np)) - Jp.transpose() * F;
     }
+    if (jacobian || input_jacobian) limb_wrench_jacobian(d.kin[j], F, d.K_J);
     if (jacobian) {
       auto& Jm = *jacobian;
       Jm.block(L.closure_row(j), L.theta(j), 3, np) = d.J_closure_tip[j] * Jp;
       Jm.block<3, 3>(L.closure_row(j), L.pose()) = d.J_closure_pose[j];
       Jm.block<3, 3>(L.platform_row(), L.wrench(j)) = -Eigen::Matrix3d::Identity();
-      limb_wrench_jacobian(d.kin[j], F, d.K_J);
       Jm.block(L.joint_row(j), L.theta(j), np, np) = -d.K_J.bottomRightCorner(np, np);
       Jm.block(L.joint_row(j), L.theta(j), np, np).diagonal() += chain.passive_stiffness;
       Jm.block(L.joint_row(j), L.wrench(j), np, 3) = -Jp.transpose();
+    }
+    if (input_jacobian) {
+      // q_j and psi_j are the chain's first two joints: the closure moves with
+      // their spatial Jacobian columns, the joint torques with K_J's columns.
+      constexpr int na = LimbChain::kNumActuated;
+      input_jacobian->block<3, na>(L.closure_row(j), 2 * j) =
+          d.J_closure_tip[j] * d.kin[j].spatial_jacobian.leftCols<na>();
+      input_jacobian->block(L.joint_row(j), 2 * j, np, na) = -d.K_J.bottomLeftCorner(np, na);
     }
   }
   if (residual) residual->segment<3>(L.platform_row()) = platform;

@@ -2,9 +2,11 @@
 
 #include "../ceres/ceres_backend.hpp"
 #include "../ipopt/ipopt_backend.hpp"
+#include "../newton/inverse_newton.hpp"
 #include "../newton/newton_backends.hpp"
 #include "../nlopt/nlopt_backend.hpp"
 #include "ppcm/solvers/forward_backend.hpp"
+#include "ppcm/solvers/inverse_backend.hpp"
 
 namespace ppcm {
 
@@ -21,6 +23,15 @@ std::unique_ptr<ForwardBackend> make_forward_backend(const std::string& name, co
   std::string known;
   for (const auto& n : forward_backend_names()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown solver '" + name + "' (known: " + known + ")");
+}
+
+std::vector<std::string> inverse_backend_names() { return {"newton"}; }
+
+std::unique_ptr<InverseBackend> make_inverse_backend(const std::string& name, const InverseBackendOptions& o) {
+  if (name == "newton") return make_inverse_newton_backend(o);
+  std::string known;
+  for (const auto& n : inverse_backend_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown inverse solver '" + name + "' (known: " + known + ")");
 }
 
 }  // namespace ppcm

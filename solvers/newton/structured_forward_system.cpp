@@ -7,25 +7,9 @@ namespace ppcm {
 StructuredForwardSystem::StructuredForwardSystem(const ForwardEquilibrium& problem, double singular_rcond)
     : problem_(problem), singular_rcond_(singular_rcond), data_(problem.make_data()) {
   const int np = problem_.layout().np;
-  a_.resize(np);
   for (int j = 0; j < kNumLimbs; ++j) {
     X_[j].resize(np, 3);
     y_[j].resize(np);
-  }
-}
-
-void StructuredForwardSystem::solve_joint_block(int j, Eigen::Ref<Eigen::VectorXd> b) const {
-  // k_i y_i - sum_{k<i} (omega_k a_i - omega_i a_k) y_k = b_i
-  const auto& J = data_.kin[j].spatial_jacobian;
-  const Eigen::VectorXd& K = problem_.chain(j).passive_stiffness;
-  const int off = LimbChain::kNumActuated;
-  double sum_omega_y = 0.0, sum_a_y = 0.0;
-  for (int i = 0; i < b.size(); ++i) {
-    const double omega = J(2, off + i);
-    const double y = (b(i) + a_(i) * sum_omega_y - omega * sum_a_y) / K(i);
-    b(i) = y;
-    sum_omega_y += omega * y;
-    sum_a_y += a_(i) * y;
   }
 }
 
@@ -38,11 +22,11 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
   for (int j = 0; j < kNumLimbs; ++j) {
     const Eigen::Vector3d F = x.segment<3>(L.wrench(j));
     const auto Jp = data_.kin[j].spatial_jacobian.rightCols(np);
-    for (int i = 0; i < np; ++i) a_(i) = F.head<2>().dot(se2::perp(Jp.col(i).head<2>()));
+    elimination_[j].prepare(problem_.chain(j), data_.kin[j], F);
     X_[j] = Jp.transpose();
-    for (int c = 0; c < 3; ++c) solve_joint_block(j, X_[j].col(c));
+    for (int c = 0; c < 3; ++c) elimination_[j].solve(X_[j].col(c));
     y_[j] = r.segment(L.joint_row(j), np);
-    solve_joint_block(j, y_[j]);
+    elimination_[j].solve(y_[j]);
     // closure_j: Ctheta (X dF - y) + CP dpose = -r_c, with Ctheta = J_closure_tip Jp.
     const Eigen::Matrix3d JpX = Jp * X_[j];
     A_.block<3, 3>(3 * j, 3 * j) = data_.J_closure_tip[j] * JpX;

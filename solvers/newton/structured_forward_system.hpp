@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 
 #include "equilibrated_solve.hpp"
+#include "limb_elimination.hpp"
 
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/solvers/newton.hpp"
@@ -25,13 +26,10 @@ class StructuredForwardSystem final : public NewtonSystem {
   bool step(const Eigen::VectorXd& x, const Eigen::VectorXd& r, Eigen::VectorXd* dx, NewtonStep* info) override;
 
  private:
-  // Solves (K_p - K_J) y = b for limb j in place (b -> y).
-  void solve_joint_block(int j, Eigen::Ref<Eigen::VectorXd> b) const;
-
   const ForwardEquilibrium& problem_;
   double singular_rcond_;
   ForwardData data_;
-  Eigen::VectorXd a_;                                    // f . perp(v_i), per passive joint
+  std::array<LimbElimination, kNumLimbs> elimination_;
   std::array<Eigen::Matrix<double, Eigen::Dynamic, 3>, kNumLimbs> X_;  // (K_p - K_J)^-1 J_p^T
   std::array<Eigen::VectorXd, kNumLimbs> y_;             // (K_p - K_J)^-1 r_theta
   Eigen::Matrix<double, 12, 12> A_;

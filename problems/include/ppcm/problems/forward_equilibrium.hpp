@@ -66,7 +66,14 @@ class ForwardEquilibrium {
   // Returns false where the equations cannot be evaluated (non-finite x).
   // Always leaves data holding the kinematics and closure blocks at x.
   bool evaluate(const Eigen::VectorXd& x, Eigen::VectorXd* residual, Eigen::MatrixXd* jacobian,
-                ForwardData& data) const;
+                ForwardData& data) const {
+    return evaluate_at(inputs_, x, residual, jacobian, nullptr, data);
+  }
+  // The same at other inputs u, and (if input_jacobian is not null) the
+  // derivative of the residual with respect to u (size() x 6): what the
+  // inverse problem adds to the unknowns.
+  bool evaluate_at(const Inputs& u, const Eigen::VectorXd& x, Eigen::VectorXd* residual, Eigen::MatrixXd* jacobian,
+                   Eigen::MatrixXd* input_jacobian, ForwardData& data) const;
 
   // The straight, unloaded state at the inputs of a straight configuration.
   Eigen::VectorXd straight_state(const Pose& pose) const;

@@ -1,0 +1,60 @@
+#include "ppcm/problems/inverse_equilibrium.hpp"
+
+#include <limits>
+
+namespace ppcm {
+
+InverseEquilibrium::InverseEquilibrium(const Model& model, const Pose& pose, const Wrench& load)
+    : forward_(model, Inputs::Zero(), load), pose_(pose) {
+  layout_.np = model.passive_joints_per_limb();
+  x_ = forward_.straight_state(pose);
+}
+
+ForwardEquilibrium InverseEquilibrium::forward_at(const Inputs& u) const {
+  return ForwardEquilibrium(forward_.model(), u, forward_.load());
+}
+
+Eigen::VectorXd InverseEquilibrium::forward_state_of(const Eigen::VectorXd& y) const {
+  Eigen::VectorXd x(forward_.layout().size());
+  x.head(3 * layout_.np + 9) = y.segment(6, 3 * layout_.np + 9);
+  x.tail<3>() = pose_;
+  return x;
+}
+
+Eigen::VectorXd InverseEquilibrium::pack(const Inputs& u, const Eigen::VectorXd& x) const {
+  Eigen::VectorXd y(layout_.size());
+  y.head<6>() = u;
+  y.tail(3 * layout_.np + 9) = x.head(3 * layout_.np + 9);
+  return y;
+}
+
+bool InverseEquilibrium::evaluate(const Eigen::VectorXd& y, Eigen::VectorXd* c, Eigen::MatrixXd* J,
+                                  ForwardData& data) const {
+  // The forward layout is (theta, F, pose) and the inverse one (u, theta, F):
+  // the same residual, with the pose columns dropped and the input ones added.
+  const int nz = 3 * layout_.np + 9;
+  x_.head(nz) = y.segment(6, nz);
+  x_.tail<3>() = pose_;
+  if (!forward_.evaluate_at(y.head<6>(), x_, c, J ? &J_x_ : nullptr, J ? &J_u_ : nullptr, data)) return false;
+  if (J) {
+    J->resize(layout_.num_constraints(), layout_.size());
+    J->leftCols<6>() = J_u_;
+    J->rightCols(nz) = J_x_.leftCols(nz);
+  }
+  return true;
+}
+
+void InverseEquilibrium::bounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const {
+  const double inf = std::numeric_limits<double>::infinity();
+  lower->setConstant(layout_.size(), -inf);
+  upper->setConstant(layout_.size(), inf);
+  const Model& m = forward_.model();
+  for (int j = 0; j < kNumLimbs; ++j) {
+    (*lower)(2 * j) = m.prismatic_limits.min;
+    (*upper)(2 * j) = m.prismatic_limits.max;
+    (*lower)(2 * j + 1) = m.revolute_limits.min;
+    (*upper)(2 * j + 1) = m.revolute_limits.max;
+  }
+}
+
+}  // namespace ppcm

@@ -1,0 +1,147 @@
+#include "ppcm/solvers/inverse_solve.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "ppcm/core/configuration.hpp"
+
+namespace ppcm {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Tracks the pose from `from` to `to` with Gauss-Newton `nearest`, each step
+// staying nearest to the previous inputs. y holds the equilibrium at `from`.
+SolveReport track_pose(const Model& model, const Pose& from, const Pose& to, const Wrench& load,
+                       const InverseBackendOptions& options, Eigen::VectorXd* y, int* steps) {
+  auto newton = make_inverse_backend("newton", options);
+  const double length = characteristic_length(model);
+  double s = 0.0, h = 1.0;
+  SolveReport rep;
+  rep.status = SolveStatus::kConverged;
+  rep.message = "already at the pose";
+  while (s < 1.0) {
+    const double st = s + h > 1.0 - 1e-9 ? 1.0 : s + h;
+    InverseEquilibrium problem(model, from + st * (to - from), load);
+    NearestObjective stay(y->head<6>(), length);
+    Eigen::VectorXd yt = *y;
+    rep = newton->solve(problem, stay, &yt);
+    ++*steps;
+    if (rep.converged()) {
+      *y = yt;
+      s = st;
+      h = std::min(1.0, 2.0 * h);
+    } else {
+      h *= 0.5;
+      if (h < 1.0 / 1024) {
+        std::ostringstream os;
+        os << "the pose could not be reached from the start: tracking stalled " << s
+           << " of the way (last solve: " << rep.message << ")";
+        rep.message = os.str();
+        return rep;
+      }
+    }
+    if (*steps > 400) {
+      rep.status = SolveStatus::kIterationLimit;
+      rep.message = "pose tracking took more than 400 steps";
+      return rep;
+    }
+  }
+  return rep;
+}
+
+bool within_limits(const Model& m, const Inputs& u, std::string* why) {
+  try {
+    check_inputs(m, u);
+    return true;
+  } catch (const InputError& e) {
+    *why = e.what();
+    return false;
+  }
+}
+
+}  // namespace
+
+InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& load,
+                            const InverseObjective& objective, const InverseSolveOptions& opt) {
+  const auto t0 = Clock::now();
+  const std::string solver = !opt.solver.empty() ? opt.solver : objective.name() == "nearest" ? "newton" : "ipopt";
+  auto backend = make_inverse_backend(solver, opt.backend);
+  if (!backend->supports(objective))
+    throw std::invalid_argument("solver '" + solver + "' does not support the objective '" + objective.name() + "'");
+
+  InverseResult out;
+  out.report.solver = solver;
+  auto finish = [&](SolveStatus s, const std::string& msg) {
+    out.report.status = s;
+    out.report.message = msg;
+    out.report.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    return out;
+  };
+
+  // 1. The equilibrium at the start inputs.
+  const Inputs u0 = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
+  const ForwardResult start = solve_forward(model, u0, load, {});
+  if (!start.report.converged())
+    return finish(start.report.status, "no stable equilibrium at the start inputs: " + start.report.message);
+  const ForwardLayout FL{model.passive_joints_per_limb()};
+  const Pose start_pose = start.state.segment<3>(FL.pose());
+
+  // 2. A feasible point at the asked pose.
+  InverseEquilibrium problem(model, pose, load);
+  Eigen::VectorXd y = problem.pack(u0, start.state);
+  const SolveReport tracked = track_pose(model, start_pose, pose, load, opt.backend, &y, &out.tracking_steps);
+  if (!tracked.converged()) {
+    out.has_point = false;
+    return finish(SolveStatus::kInfeasible, tracked.message);
+  }
+
+  // 3. The objective.
+  const SolveReport rep = backend->solve(problem, objective, &y);
+  out.report.iterations = rep.iterations;
+  out.report.history = rep.history;
+  out.report.residual_inf = rep.residual_inf;
+  out.has_point = y.allFinite();
+  out.y = y;
+  out.inputs = y.head<6>();
+  if (out.has_point) objective.evaluate(problem, y, &out.objective_value, nullptr);
+  if (!rep.converged()) return finish(rep.status, solver + ": " + rep.message);
+
+  // 4. Checks: limits, round trip, stability, and the request itself.
+  std::string why;
+  if (!within_limits(model, out.inputs, &why)) return finish(SolveStatus::kInfeasible, "the optimum violates the limits: " + why);
+  ForwardSolveOptions fo;
+  fo.guess_pose = pose;
+  ForwardEquilibrium forward(model, out.inputs, load);
+  out.equilibrium.state = problem.forward_state_of(y);
+  out.equilibrium.report = make_forward_backend("newton")->solve(forward, &out.equilibrium.state);
+  if (!out.equilibrium.report.converged())
+    return finish(SolveStatus::kNumericalFailure, "the round trip failed: " + out.equilibrium.report.message);
+  out.equilibrium.analysis = analyze_forward_state(forward, out.equilibrium.state);
+  out.pose_error = out.equilibrium.state.segment<3>(FL.pose()) - pose;
+  if (!(out.pose_error.lpNorm<Eigen::Infinity>() <= opt.pose_tolerance)) {
+    std::ostringstream os;
+    os << "the round trip reaches the pose only to " << out.pose_error.lpNorm<Eigen::Infinity>();
+    return finish(SolveStatus::kNumericalFailure, os.str());
+  }
+  if (!out.equilibrium.analysis.stable) {
+    std::ostringstream os;
+    os << "the equilibrium at the inputs found is unstable (margin " << out.equilibrium.analysis.stability_margin << ")";
+    return finish(SolveStatus::kUnstable, os.str());
+  }
+  if (objective.name() == "target-stiffness" &&
+      !(out.objective_value <= opt.stiffness_tolerance * opt.stiffness_tolerance)) {
+    std::ostringstream os;
+    os << "the target stiffness is not attainable here: the best relative error is " << std::sqrt(out.objective_value)
+       << " (tolerance " << opt.stiffness_tolerance << ")";
+    return finish(SolveStatus::kInfeasible, os.str());
+  }
+  std::ostringstream os;
+  os << solver << ": " << rep.message << "; round trip to " << out.pose_error.lpNorm<Eigen::Infinity>();
+  return finish(SolveStatus::kConverged, os.str());
+}
+
+}  // namespace ppcm
