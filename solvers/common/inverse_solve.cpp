@@ -17,7 +17,9 @@ using Clock = std::chrono::steady_clock;
 // staying nearest to the previous inputs. y holds the equilibrium at `from`.
 SolveReport track_pose(const Model& model, const Pose& from, const Pose& to, const Wrench& load,
                        const InverseBackendOptions& options, Eigen::VectorXd* y, int* steps) {
-  auto newton = make_inverse_backend("newton", options);
+  InverseBackendOptions feasible = options;
+  feasible.stop_when_feasible = true;
+  auto newton = make_inverse_backend("newton", feasible);
   const double length = characteristic_length(model);
   double s = 0.0, h = 1.0;
   SolveReport rep;
@@ -82,21 +84,41 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
     return out;
   };
 
-  // 1. The equilibrium at the start inputs.
-  const Inputs u0 = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
-  const ForwardResult start = solve_forward(model, u0, load, {});
-  if (!start.report.converged())
-    return finish(start.report.status, "no stable equilibrium at the start inputs: " + start.report.message);
-  const ForwardLayout FL{model.passive_joints_per_limb()};
-  const Pose start_pose = start.state.segment<3>(FL.pose());
-
-  // 2. A feasible point at the asked pose.
+  // 1-2. A feasible point at the asked pose: track the pose from the
+  // equilibrium at the start inputs. The straight start is singular
+  // (MODEL.md §7) and symmetric: when tracking cannot leave it, retry from
+  // start inputs nudged off the symmetry (2 mm, 0.02 rad), then restore the
+  // equilibrium directly from beam-theory strip shapes at the asked pose.
+  const Inputs u_start = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
+  const Inputs nudge = (Inputs() << 0.0, 0.02, 0.002, 0.02, 0.0, 0.02).finished();
   InverseEquilibrium problem(model, pose, load);
-  Eigen::VectorXd y = problem.pack(u0, start.state);
-  const SolveReport tracked = track_pose(model, start_pose, pose, load, opt.backend, &y, &out.tracking_steps);
-  if (!tracked.converged()) {
+  const ForwardLayout FL{model.passive_joints_per_limb()};
+  Eigen::VectorXd y;
+  std::string why_not = "no stable equilibrium at the start inputs";
+  bool feasible = false;
+  for (const Inputs& u0 : {Inputs(u_start), Inputs(u_start + nudge), Inputs(u_start - nudge)}) {
+    const ForwardResult start = solve_forward(model, u0, load, {});
+    if (!start.report.converged()) {
+      why_not = "no stable equilibrium at the start inputs: " + start.report.message;
+      continue;
+    }
+    y = problem.pack(u0, start.state);
+    const SolveReport tracked =
+        track_pose(model, start.state.segment<3>(FL.pose()), pose, load, opt.backend, &y, &out.tracking_steps);
+    if ((feasible = tracked.converged())) break;
+    why_not = tracked.message;
+  }
+  if (!feasible) {
+    InverseBackendOptions restore_only = opt.backend;
+    restore_only.stop_when_feasible = true;
+    y = problem.pack(u_start, guess_state(problem.forward_at(u_start), pose));
+    feasible = make_inverse_backend("newton", restore_only)
+                   ->solve(problem, NearestObjective(u_start, characteristic_length(model)), &y)
+                   .converged();
+  }
+  if (!feasible) {
     out.has_point = false;
-    return finish(SolveStatus::kInfeasible, tracked.message);
+    return finish(SolveStatus::kInfeasible, why_not);
   }
 
   // 3. The objective.

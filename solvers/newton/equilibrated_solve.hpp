@@ -20,9 +20,10 @@ class EquilibratedSolve {
 
   // Solves A x = b; fills info (minimum_norm, predicted merit 1/2 |A x - b|^2).
   void solve(const Matrix& A, const Vector& b, double singular_rcond, Vector* x, NewtonStep* info) {
-    row_ = A.cwiseAbs().rowwise().maxCoeff().cwiseMax(1e-300).cwiseInverse();
+    // A zero row or column (e.g. no load, no coupling) keeps the scale 1.
+    row_ = A.cwiseAbs().rowwise().maxCoeff().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
     scaled_ = row_.asDiagonal() * A;
-    col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().cwiseMax(1e-300).cwiseInverse();
+    col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
     scaled_ = scaled_ * col_.asDiagonal();
     rhs_ = row_.cwiseProduct(b);
     lu_.compute(scaled_);

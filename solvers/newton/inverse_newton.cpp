@@ -20,8 +20,13 @@ class InverseNewton final : public InverseBackend {
 
  private:
   // The step at y; false when the linear algebra fails.
-  bool step(const InverseEquilibrium& problem, const NearestObjective& nearest, const Eigen::VectorXd& y,
+  // The Gauss-Newton step at y (data_ evaluated at y, residual r) towards
+  // u_ref in the metric W; false when the linear algebra fails.
+  bool step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W, const Eigen::VectorXd& y,
             const Eigen::VectorXd& r, Eigen::VectorXd* dy);
+  // Newton steps that stay nearest to the current inputs until the
+  // equilibrium holds at y; false if it cannot be restored.
+  bool restore(const InverseEquilibrium& problem, const Inputs& W, Eigen::VectorXd* y, Eigen::VectorXd* r, int* steps);
 
   InverseBackendOptions options_;
   ForwardData data_;
@@ -32,8 +37,8 @@ class InverseNewton final : public InverseBackend {
   EquilibratedSolve<Eigen::Matrix<double, 27, 27>> kkt_solve_;
 };
 
-bool InverseNewton::step(const InverseEquilibrium& problem, const NearestObjective& nearest, const Eigen::VectorXd& y,
-                         const Eigen::VectorXd& r, Eigen::VectorXd* dy) {
+bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W,
+                         const Eigen::VectorXd& y, const Eigen::VectorXd& r, Eigen::VectorXd* dy) {
   const InverseLayout& L = problem.layout();
   const ForwardLayout& FL = problem.forward().layout();
   const int np = L.np;
@@ -63,10 +68,10 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const NearestObjecti
   // min 1/2 (u + du - u_ref)^T W (u + du - u_ref)  s.t.  A z = b
   Eigen::Matrix<double, 27, 27> K = Eigen::Matrix<double, 27, 27>::Zero();
   Eigen::Matrix<double, 27, 1> rhs = Eigen::Matrix<double, 27, 1>::Zero(), sol;
-  K.topLeftCorner<6, 6>() = nearest.weights().asDiagonal();
+  K.topLeftCorner<6, 6>() = W.asDiagonal();
   K.block<12, 15>(15, 0) = A;
   K.block<15, 12>(0, 15) = A.transpose();
-  rhs.head<6>() = -nearest.weights().cwiseProduct(y.head<6>() - nearest.reference());
+  rhs.head<6>() = -W.cwiseProduct(y.head<6>() - u_ref);
   rhs.tail<12>() = b;
   NewtonStep info;
   kkt_solve_.solve(K, rhs, 1e-13, &sol, &info);
@@ -80,8 +85,37 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const NearestObjecti
   return true;
 }
 
+bool InverseNewton::restore(const InverseEquilibrium& problem, const Inputs& W, Eigen::VectorXd* y, Eigen::VectorXd* r,
+                            int* steps) {
+  Eigen::VectorXd dy, yt, rt;
+  if (!problem.evaluate(*y, r, nullptr, data_)) return false;
+  // Newton converges quadratically here, so iterate well below the
+  // tolerance (to round-off, 1e-14): the inputs then move by round-off only,
+  // and the objective's decrease along a tiny step stays measurable.
+  for (int k = 0; k < 30; ++k) {
+    const double r0 = r->lpNorm<Eigen::Infinity>();
+    if (r0 <= 1e-14) break;
+    if (!step(problem, y->head<6>(), W, *y, *r, &dy)) return false;
+    ++*steps;
+    double alpha = 1.0;
+    while (!(problem.evaluate(yt = *y + alpha * dy, &rt, nullptr, data_) && rt.lpNorm<Eigen::Infinity>() < r0)) {
+      alpha *= 0.5;
+      if (alpha < 1e-4) break;
+    }
+    if (alpha < 1e-4) break;  // at round-off, or stuck: the tolerance decides
+    y->swap(yt);
+    r->swap(rt);
+  }
+  problem.evaluate(*y, r, nullptr, data_);
+  return r->lpNorm<Eigen::Infinity>() <= options_.constraint_tolerance;
+}
+
 SolveReport InverseNewton::solve(const InverseEquilibrium& problem, const InverseObjective& objective,
                                  Eigen::VectorXd* y) {
+  // A feasible-path method: restore the equilibrium, then repeatedly take
+  // the Gauss-Newton step towards the reference (tangent to the solution
+  // set at a feasible point), capped to a trust radius in the metric W,
+  // restore the equilibrium, and keep the step if the objective decreased.
   const auto t0 = std::chrono::steady_clock::now();
   SolveReport rep;
   rep.solver = name();
@@ -95,39 +129,54 @@ SolveReport InverseNewton::solve(const InverseEquilibrium& problem, const Invers
   if (!nearest)
     return finish(SolveStatus::kInvalidOptions, "the newton inverse backend solves only the 'nearest' objective");
   if (data_.kin[0].spatial_jacobian.cols() != problem.forward().chain(0).num_joints()) data_ = problem.make_data();
+  const Inputs& W = nearest->weights();
+  const Inputs sqrtW = W.cwiseSqrt();
   Eigen::VectorXd r, dy, yt, rt;
-  if (!problem.evaluate(*y, &r, nullptr, data_)) return finish(SolveStatus::kNumericalFailure, "cannot evaluate the start");
-  // The objective's own step-size scale: inputs in the units of W.
+  int steps = 0;
+  if (!restore(problem, W, y, &r, &steps))
+    return finish(SolveStatus::kNoProgress, "the equilibrium at the pose cannot be restored from the start");
+  rep.residual_inf = r.lpNorm<Eigen::Infinity>();
+  rep.iterations = steps;
+  if (options_.stop_when_feasible) return finish(SolveStatus::kConverged, "feasible");
+  double f = 0.0, ft = 0.0, radius = 0.25;
+  objective.evaluate(problem, *y, &f, nullptr);
+  // Converged when the tangent step towards the reference vanishes: the
+  // projected gradient of `nearest` is zero (first-order optimality).
   const double step_tolerance = 1e-10;
   for (int it = 1; it <= options_.max_iterations; ++it) {
-    if (!step(problem, *nearest, *y, r, &dy)) return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
-    // Backtrack on the constraint residual only when it grows: Gauss-Newton
-    // steps change the objective too, which is not the merit here.
-    double alpha = 1.0;
-    const double r0 = r.lpNorm<Eigen::Infinity>();
-    while (true) {
-      yt = *y + alpha * dy;
-      if (problem.evaluate(yt, &rt, nullptr, data_) &&
-          (rt.lpNorm<Eigen::Infinity>() <= std::max(r0, options_.constraint_tolerance) || alpha < 1e-3))
-        break;
-      alpha *= 0.5;
-      if (alpha < 1e-6) return finish(SolveStatus::kNoProgress, "the step does not reduce the equilibrium residual");
-    }
-    y->swap(yt);
-    r.swap(rt);
+    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference(), W, *y, r, &dy))
+      return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
+    const double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
     rep.iterations = it;
-    rep.residual_inf = r.lpNorm<Eigen::Infinity>();
-    const double du = (alpha * dy.head<6>()).cwiseProduct(nearest->weights().cwiseSqrt()).lpNorm<Eigen::Infinity>();
-    rep.history.push_back({it, rep.residual_inf, alpha * dy.lpNorm<Eigen::Infinity>(), alpha, false});
-    if (rep.residual_inf <= options_.constraint_tolerance && du <= step_tolerance) {
+    if (size <= step_tolerance) {
       std::ostringstream os;
-      os << "converged in " << it << " iterations, |r|_inf = " << rep.residual_inf;
+      os << "converged in " << it << " iterations (" << steps << " restoration steps), |r|_inf = " << rep.residual_inf;
       return finish(SolveStatus::kConverged, os.str());
     }
+    if (size > radius) dy *= radius / size;
+    yt = *y + dy;
+    if (restore(problem, W, &yt, &rt, &steps) && objective.evaluate(problem, yt, &ft, nullptr) && ft < f) {
+      y->swap(yt);
+      f = ft;
+      rep.residual_inf = rt.lpNorm<Eigen::Infinity>();
+      radius = std::min(1.0, 2.0 * radius);
+      rep.history.push_back({it, rep.residual_inf, dy.lpNorm<Eigen::Infinity>(), 1.0, false});
+    } else {
+      // Below 1e-7 (rad, or l * 1e-7 in q) the restoration's round-off
+      // (|r| ~ 1e-11) outweighs the objective's decrease: the inputs are
+      // optimal to that precision.
+      if (size <= 1e-7) {
+        std::ostringstream os;
+        os << "converged in " << it << " iterations (" << steps << " restoration steps; optimal to "
+           << size << " in the inputs), |r|_inf = " << rep.residual_inf;
+        return finish(SolveStatus::kConverged, os.str());
+      }
+      radius *= 0.25;
+      if (radius < 1e-12) return finish(SolveStatus::kNoProgress, "no decrease of the objective along the solution set");
+    }
   }
-  // data_ holds the kinematics of the last evaluation, at *y.
   std::ostringstream os;
-  os << "no convergence in " << options_.max_iterations << " iterations, |r|_inf = " << rep.residual_inf;
+  os << "no convergence in " << options_.max_iterations << " iterations, objective " << f;
   return finish(SolveStatus::kIterationLimit, os.str());
 }
 

@@ -17,8 +17,11 @@
 namespace ppcm {
 
 struct InverseBackendOptions {
-  int max_iterations = 200;
+  int max_iterations = 500;
   double constraint_tolerance = 1e-9;  // on the forward residual at the asked pose, |r|_inf
+  // For continuation: stop as soon as the constraints hold (the objective
+  // then only chooses the direction of the steps). Honoured by `newton`.
+  bool stop_when_feasible = false;
 };
 
 class InverseBackend {

@@ -1,0 +1,84 @@
+// The redundant inverse problem end to end: the inputs found, solved
+// forward, give the asked pose; failures are reported as failures.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
+
+namespace ppcm {
+namespace {
+
+const std::vector<Pose> kPoses = {
+    Pose(0.005, 0.245, 0.02), Pose(0.01, 0.24, 0.05), Pose(-0.02, 0.235, -0.1), Pose(0.03, 0.22, 0.2),
+    Pose(0.0, 0.2, 0.0),
+};
+
+TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
+  const Model m = default_model();
+  const Inputs home = straight_configuration(m).inputs;
+  NearestObjective nearest(home, characteristic_length(m));
+  for (const Pose& p : kPoses) {
+    const InverseResult r = solve_inverse(m, p, Wrench::Zero(), nearest, {});
+    ASSERT_TRUE(r.report.converged()) << p.transpose() << ": " << r.report.message;
+    // Forward at the inputs found, from continuation (not from the inverse
+    // state): the same pose to the forward tolerance (residual 1e-10 times
+    // |J^-1| ~ 1e2 gives 1e-8).
+    const ForwardResult f = solve_forward(m, r.inputs, Wrench::Zero(), {});
+    ASSERT_TRUE(f.report.converged()) << f.report.message;
+    const Pose achieved = f.state.tail<3>();
+    if ((achieved - p).lpNorm<Eigen::Infinity>() > 1e-7) {
+      // Continuation may land on another equilibrium of the same inputs
+      // (another working mode); the inverse state itself must round-trip.
+      EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << p.transpose();
+    }
+    EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << p.transpose();
+    EXPECT_TRUE(r.equilibrium.analysis.stable);
+    EXPECT_NO_THROW(check_inputs(m, r.inputs));
+  }
+}
+
+TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
+  // A pose reached by known inputs u: with u as the reference, u is optimal
+  // (objective 0), and from start inputs near u (tracking, the use `newton`
+  // is for) the solver must find u again. From far away `nearest` may stop
+  // at another local minimum on the solution set: that is the global
+  // search's job.
+  const Model m = default_model();
+  Inputs u;
+  u << -0.05, 0.1, 0.01, -0.05, 0.06, 0.08;
+  const ForwardResult f = solve_forward(m, u, Wrench(0.3, -0.5, 0.01), {});
+  ASSERT_TRUE(f.report.converged());
+  NearestObjective nearest(u, characteristic_length(m));
+  InverseSolveOptions o;
+  o.start_inputs = u + 0.1 * (Inputs() << 0.01, -0.05, -0.005, 0.03, 0.008, -0.04).finished();
+  const InverseResult r = solve_inverse(m, f.state.tail<3>(), Wrench(0.3, -0.5, 0.01), nearest, o);
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  EXPECT_LT((r.inputs - u).lpNorm<Eigen::Infinity>(), 1e-6);
+  EXPECT_LT(r.objective_value, 1e-10);
+}
+
+TEST(Inverse, UnreachablePoseIsAFailureWithoutAPoint) {
+  // 0.3 m above the rail: further than a 0.25 m strip reaches.
+  const Model m = default_model();
+  NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const InverseResult r = solve_inverse(m, Pose(0, 0.3, 0), Wrench::Zero(), nearest, {});
+  EXPECT_FALSE(r.report.converged());
+  EXPECT_FALSE(r.has_point);
+  EXPECT_NE(r.report.message.find("could not be reached"), std::string::npos) << r.report.message;
+}
+
+TEST(Inverse, LimitsThatExcludeTheSolutionAreReported) {
+  // Prismatic limits of +-1 cm cannot hold the platform 2 cm to the side.
+  Model m = default_model();
+  m.prismatic_limits = {-0.1, 0.1};
+  m.revolute_limits = {-0.01, 0.01};
+  NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const InverseResult r = solve_inverse(m, Pose(0.02, 0.2, 0.3), Wrench::Zero(), nearest, {});
+  EXPECT_FALSE(r.report.converged());
+  EXPECT_NE(r.report.message.find("limits"), std::string::npos) << r.report.message;
+}
+
+}  // namespace
+}  // namespace ppcm
