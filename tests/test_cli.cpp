@@ -1,6 +1,7 @@
 // `ppcm` run as a user runs it (INTERFACE.md): exit codes 0/1/2, one line on
 // stderr naming the bad value, exactly one JSON object with --json.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -17,8 +18,11 @@ struct Outcome {
   std::string out, err;
 };
 
+// ctest runs the tests of this file in parallel processes: every file name
+// carries the process id.
 std::string temp_path(const std::string& name) {
-  return (testing::TempDir().empty() ? std::string("/tmp/") : testing::TempDir()) + "ppcm_cli_" + name;
+  return (testing::TempDir().empty() ? std::string("/tmp/") : testing::TempDir()) + "ppcm_cli_" +
+         std::to_string(getpid()) + "_" + name;
 }
 
 Outcome run(const std::string& args) {

@@ -3,7 +3,6 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -160,7 +159,7 @@ class CeresForwardBackend final : public ForwardBackend {
       rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
       return rep;
     };
-    const double tolerance = residual_tolerance();
+    const double tolerance = options_.residual_tolerance;
     {
       std::ostringstream why;
       if (options_.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
@@ -170,6 +169,8 @@ class CeresForwardBackend final : public ForwardBackend {
         why << "the start state has " << x->size() << " entries, the forward layout " << problem.layout().size();
       if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());
     }
+    // Said here in ppcm's words: Ceres would reject the start with a dump of the block.
+    if (!x->allFinite()) return finish(SolveStatus::kNumericalFailure, "the start state is not finite");
 
     const BlockSlices blocks = forward_blocks(problem.layout());
     ceres::Problem least_squares;  // owns the cost function
@@ -187,6 +188,7 @@ class CeresForwardBackend final : public ForwardBackend {
     for (int b = 0; b < kNumBlocks; ++b) parameter_blocks[b] = x->data() + blocks.offset[b];
     least_squares.AddResidualBlock(cost, nullptr, parameter_blocks);
 
+    rep.history.reserve(options_.max_iterations);
     ForwardResidualCriterion criterion(problem, *x, tolerance, &rep.history);
     ceres::Solver::Options o;
     // Dense QR: the Jacobian is dense (eq. 8) and Debian's Ceres would pick a
@@ -195,6 +197,13 @@ class CeresForwardBackend final : public ForwardBackend {
     o.minimizer_type = ceres::TRUST_REGION;
     o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     o.max_num_iterations = options_.max_iterations;
+    // Start nearly undamped (mu = 1/radius on the Jacobi-scaled columns): the
+    // default radius 1e4 damps the ill-conditioned directions (axial forces
+    // near straight strips, MODEL.md §7; the stiff axial joints) so much that
+    // convergence turns linear, e.g. 48 instead of 12 iterations from the arc
+    // guess at n = 20, and continuation from the straight configuration stalls.
+    // The first step is then Newton's; rejected steps shrink the radius fast.
+    o.initial_trust_region_radius = 1e14;
     // Ceres' own tests, set far below what the forward criterion needs, so
     // that Ceres stops by itself only at a stationary point of |r|^2 that is
     // no root (no equilibrium near the start); the criterion callback stops
@@ -202,8 +211,6 @@ class CeresForwardBackend final : public ForwardBackend {
     o.function_tolerance = 1e-14;
     o.gradient_tolerance = 1e-20;
     o.parameter_tolerance = 1e-15;
-    if (const char* e = std::getenv("PPCM_CERES_R0")) o.initial_trust_region_radius = std::atof(e);
-    if (std::getenv("PPCM_CERES_NOJS")) o.jacobi_scaling = false;
     o.update_state_every_iteration = true;
     o.callbacks.push_back(&criterion);
     o.minimizer_progress_to_stdout = false;
@@ -214,6 +221,8 @@ class CeresForwardBackend final : public ForwardBackend {
 
     ceres::Solver::Summary summary;
     ceres::Solve(o, &least_squares, &summary);
+    // Ceres counts rejected trust-region steps as iterations too (Newton's
+    // line search does not); iteration 0 is the start.
     rep.iterations = summary.iterations.empty() ? 0 : summary.iterations.back().iteration;
 
     // The verdict is the forward residual at the result, not Ceres' word alone.
@@ -224,30 +233,28 @@ class CeresForwardBackend final : public ForwardBackend {
                                                                  : std::numeric_limits<double>::infinity();
     }
     std::ostringstream os;
-    os << "|r|_inf = " << rep.residual_inf << " after " << rep.iterations << " iterations (ceres: " << summary.message
-       << ")";
+    os << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
     if (summary.IsSolutionUsable() && rep.residual_inf <= tolerance)
-      return finish(SolveStatus::kConverged, "converged, " + os.str());
+      return finish(SolveStatus::kConverged, "converged in " + os.str());
+    os << " (ceres: " << summary.message << ")";
     switch (summary.termination_type) {
       case ceres::NO_CONVERGENCE:
         return finish(SolveStatus::kIterationLimit, "no convergence within the iteration limit, " + os.str());
       case ceres::CONVERGENCE:
       case ceres::USER_SUCCESS: {
         std::ostringstream no;
-        no << "ceres stopped at a point whose forward residual is above the tolerance " << tolerance
-           << ": no equilibrium may be near the start; " << os.str();
+        no << "ceres converged to a point whose forward residual is above the tolerance " << tolerance
+           << ", a minimum of |r|^2 that is no equilibrium: there may be none near the start; after " << os.str();
         return finish(SolveStatus::kNoProgress, no.str());
       }
       case ceres::FAILURE:
       case ceres::USER_FAILURE:
         break;
     }
-    return finish(SolveStatus::kNumericalFailure, "ceres failed, " + os.str());
+    return finish(SolveStatus::kNumericalFailure, "ceres failed after " + os.str());
   }
 
  private:
-  double residual_tolerance() const { return options_.residual_tolerance; }
-
   ForwardBackendOptions options_;
   bool numeric_;
 };

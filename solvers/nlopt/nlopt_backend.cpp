@@ -4,9 +4,11 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <memory>
 #include <sstream>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include <Eigen/QR>
 
@@ -20,35 +22,40 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-double env_or(const char* name, double fallback) {
-  const char* v = std::getenv(name);
-  return v ? std::atof(v) : fallback;
-}
-
 struct OptDeleter {
   void operator()(nlopt_opt o) const { nlopt_destroy(o); }
 };
 using OptHandle = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, OptDeleter>;
 
-// The energy form as NLopt sees it. NLopt works on z = x ./ scale with
-// scale = 1/sqrt(k) on the joints, so that the elastic energy is 1/2 |z|^2:
-// revolute (k ~ EI/l) and axial (k ~ EA/l, 10^7 times stiffer) joints then
-// have the same curvature, which the quasi-Newton start (identity) assumes.
-// The pose keeps its units (m, rad). Every evaluation at z also recovers the
-// multipliers and the forward residual there, for the history.
+// The energy form as NLopt sees it, plus the forward criterion at every
+// objective evaluation.
+//
+// NLopt works on z = x ./ scale with scale = 1/sqrt(k) on the joints, so the
+// elastic energy is 1/2 |z|^2: revolute (EI/l) and axial (EA/l, ~10^7 times
+// stiffer) joints then have the same curvature, which the quasi-Newton
+// methods' identity start assumes. The pose keeps its units (m, rad).
+//
+// At each evaluation the tip wrenches are recovered from stationarity and
+// the point is judged by the forward residual, as every backend is; the
+// first point that meets the tolerance stops NLopt (nlopt_force_stop).
 class NloptEnergyProblem {
  public:
-  NloptEnergyProblem(const ForwardEquilibrium& forward, const EnergyEquilibrium& energy)
+  NloptEnergyProblem(const ForwardEquilibrium& forward, const EnergyEquilibrium& energy, double tolerance,
+                     int max_evaluations)
       : forward_(forward),
         energy_(energy),
         n_(energy.layout().size()),
+        tolerance_(tolerance),
+        max_evaluations_(max_evaluations),
         scale_(Eigen::VectorXd::Ones(n_)),
         data_(energy.make_data()),
         forward_data_(forward.make_data()),
         x_(n_),
+        x_prev_(n_),
         z_cached_(n_),
         gradient_(n_),
         constraints_(EnergyLayout::kNumConstraints),
+        residual_(forward.layout().size()),
         jacobian_(EnergyLayout::kNumConstraints, n_),
         multiplier_solver_(n_, EnergyLayout::kNumConstraints) {
     const EnergyLayout& L = energy.layout();
@@ -58,64 +65,39 @@ class NloptEnergyProblem {
 
   int size() const { return n_; }
   Eigen::VectorXd to_scaled(const Eigen::VectorXd& x) const { return x.cwiseQuotient(scale_); }
-  Eigen::VectorXd from_scaled(const Eigen::VectorXd& z) const { return z.cwiseProduct(scale_); }
+  // Per-variable steps in z below which a joint's torque k dtheta, or the
+  // pose (m, rad), changes by less than t.
+  Eigen::VectorXd step_tolerance(double t) const { return t * scale_; }
+  void attach(nlopt_opt opt) { opt_ = opt; }
+
   int evaluations() const { return evaluations_; }
-  bool failed() const { return failed_; }
+  bool evaluation_failed() const { return evaluation_failed_; }
+  bool budget_exhausted() const { return !criterion_met() && evaluations_ >= max_evaluations_; }
+  bool criterion_met() const { return best_residual_ <= tolerance_; }
+  double best_residual() const { return best_residual_; }
+  bool best_minimum_norm() const { return best_minimum_norm_; }
+  const Eigen::VectorXd& best_state() const { return best_state_; }
   std::vector<IterationRecord>& history() { return history_; }
-  void set_optimizer(nlopt_opt opt) { opt_ = opt; }
-
-  // Evaluates everything at z unless z is the point of the last evaluation
-  // (NLopt asks for the objective and then the constraints at one point).
-  bool evaluate(const double* z) {
-    const Eigen::Map<const Eigen::VectorXd> zm(z, n_);
-    if (have_cache_ && zm == z_cached_) return true;
-    have_cache_ = false;
-    z_cached_ = zm;
-    x_ = zm.cwiseProduct(scale_);
-    if (!energy_.evaluate_constraints(x_, &constraints_, data_)) return false;
-    energy_.constraint_jacobian(data_, &jacobian_);
-    energy_.energy_gradient(x_, &gradient_);
-    energy_value_ = energy_.energy(x_);
-    have_cache_ = true;
-    return std::isfinite(energy_value_);
-  }
-
-  // The tip wrenches at x: stationarity of the Lagrangian, A^T lambda = grad V,
-  // in the least-squares sense with a rank-revealing factorisation (minimum
-  // norm where A is rank-deficient, e.g. straight parallel strips). Returns
-  // whether A had full rank.
-  bool recover_multipliers(const Eigen::MatrixXd& A, const Eigen::VectorXd& grad, Multipliers* lambda) {
-    multiplier_solver_.compute(A.transpose());
-    *lambda = multiplier_solver_.solve(grad);
-    return multiplier_solver_.rank() == EnergyLayout::kNumConstraints;
-  }
-
-  // The forward state (x, lambda) and its residual |r|_inf at energy variables x.
-  double forward_residual(const Eigen::VectorXd& x, Eigen::VectorXd* state, bool* full_rank) {
-    Multipliers lambda;
-    if (!energy_.evaluate_constraints(x, nullptr, data_)) return HUGE_VAL;
-    energy_.constraint_jacobian(data_, &jacobian_);
-    energy_.energy_gradient(x, &gradient_);
-    have_cache_ = false;
-    *full_rank = recover_multipliers(jacobian_, gradient_, &lambda);
-    *state = forward_state(forward_, x, lambda);
-    if (!forward_.evaluate(*state, &residual_, nullptr, forward_data_)) return HUGE_VAL;
-    return residual_.lpNorm<Eigen::Infinity>();
-  }
 
   static double objective(unsigned n, const double* z, double* grad, void* self) {
     auto& p = *static_cast<NloptEnergyProblem*>(self);
+    if (p.stopped_) return p.answer_after_stop(n, grad);
     ++p.evaluations_;
-    if (!p.evaluate(z)) return p.fail();
+    if (!p.evaluate(z)) return p.stop_on_failure();
     if (grad) Eigen::Map<Eigen::VectorXd>(grad, n) = p.gradient_.cwiseProduct(p.scale_);
-    p.record();
+    p.judge();
     return p.energy_value_;
   }
 
   static void closure(unsigned m, double* c, unsigned n, const double* z, double* grad, void* self) {
     auto& p = *static_cast<NloptEnergyProblem*>(self);
+    if (p.stopped_) {
+      Eigen::Map<Eigen::VectorXd>(c, m).setZero();
+      if (grad) Eigen::Map<RowMajorMatrix>(grad, m, n).setZero();
+      return;
+    }
     if (!p.evaluate(z)) {
-      p.fail();
+      p.stop_on_failure();
       return;
     }
     Eigen::Map<Eigen::VectorXd>(c, m) = p.constraints_;
@@ -123,42 +105,109 @@ class NloptEnergyProblem {
   }
 
  private:
-  double fail() {
-    failed_ = true;
-    if (opt_) nlopt_force_stop(opt_);
+  // Energy, gradient, constraints and their Jacobian at z, unless z is the
+  // point of the last evaluation (NLopt asks for the objective and then the
+  // constraints at one point). False where they cannot be evaluated.
+  bool evaluate(const double* z) {
+    const Eigen::Map<const Eigen::VectorXd> zm(z, n_);
+    if (cache_valid_ && zm == z_cached_) return true;
+    cache_valid_ = false;
+    z_cached_ = zm;
+    x_ = zm.cwiseProduct(scale_);
+    if (!energy_.evaluate_constraints(x_, &constraints_, data_)) return false;
+    energy_.constraint_jacobian(data_, &jacobian_);
+    energy_.energy_gradient(x_, &gradient_);
+    energy_value_ = energy_.energy(x_);
+    cache_valid_ = std::isfinite(energy_value_) && gradient_.allFinite() && jacobian_.allFinite();
+    return cache_valid_;
+  }
+
+  double stop_on_failure() {
+    evaluation_failed_ = true;
+    stop();
     return HUGE_VAL;
   }
 
-  void record() {
+  void stop() {
+    stopped_ = true;
+    if (opt_) nlopt_force_stop(opt_);
+  }
+
+  // AUGLAG's truncated-Newton subproblem does not look at the stop flag
+  // until its own tests; calls after the stop are neither evaluated nor
+  // counted, and a zero gradient (with zero constraint gradients) ends it at
+  // its next gradient test.
+  double answer_after_stop(unsigned n, double* grad) const {
+    if (grad) Eigen::Map<Eigen::VectorXd>(grad, n).setZero();
+    return energy_value_;
+  }
+
+  // The tip wrenches at x_: A^T lambda = grad V in the least-squares sense,
+  // by a complete orthogonal decomposition (minimum norm where A is
+  // rank-deficient, e.g. straight parallel strips, MODEL.md §7); what is
+  // left of that equation is the joint and platform rows of the forward
+  // residual, the closure c its closure rows. Records the evaluation, keeps
+  // the best point, stops NLopt at the criterion or the budget.
+  void judge() {
+    multiplier_solver_.compute(jacobian_.transpose());
+    const Multipliers lambda = multiplier_solver_.solve(gradient_);
     IterationRecord rec;
     rec.iteration = evaluations_;
-    Multipliers lambda;
-    rec.minimum_norm = !recover_multipliers(jacobian_, gradient_, &lambda);
-    state_ = forward_state(forward_, x_, lambda);
-    rec.residual_inf = forward_.evaluate(state_, &residual_, nullptr, forward_data_)
+    rec.minimum_norm = multiplier_solver_.rank() < EnergyLayout::kNumConstraints;
+    Eigen::VectorXd state = forward_state(forward_, x_, lambda);
+    rec.residual_inf = forward_.evaluate(state, &residual_, nullptr, forward_data_) && residual_.allFinite()
                            ? residual_.lpNorm<Eigen::Infinity>()
                            : HUGE_VAL;
-    rec.step_inf = x_prev_.size() ? (x_ - x_prev_).lpNorm<Eigen::Infinity>() : 0.0;
+    rec.step_inf = evaluations_ > 1 ? (x_ - x_prev_).lpNorm<Eigen::Infinity>() : 0.0;
     x_prev_ = x_;
     history_.push_back(rec);
+    if (rec.residual_inf < best_residual_) {
+      best_residual_ = rec.residual_inf;
+      best_minimum_norm_ = rec.minimum_norm;
+      best_state_ = std::move(state);
+    }
+    // NLopt's maxeval is only approximate for AUGLAG (its subproblem checks
+    // it between line searches, and a remaining budget of 0 means none), so
+    // the budget is enforced here, for both methods.
+    if (criterion_met() || budget_exhausted()) stop();
   }
 
   const ForwardEquilibrium& forward_;
   const EnergyEquilibrium& energy_;
-  int n_;
+  const int n_;
+  const double tolerance_;
+  const int max_evaluations_;
   Eigen::VectorXd scale_;
   EnergyData data_;
   ForwardData forward_data_;
-  Eigen::VectorXd x_, x_prev_, z_cached_, gradient_, constraints_, residual_, state_;
+  Eigen::VectorXd x_, x_prev_, z_cached_, gradient_, constraints_, residual_;
   Eigen::MatrixXd jacobian_;
-  double energy_value_ = 0.0;
-  bool have_cache_ = false;
   Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> multiplier_solver_;
-  int evaluations_ = 0;
-  bool failed_ = false;
+  double energy_value_ = 0.0;
+  bool cache_valid_ = false;
   nlopt_opt opt_ = nullptr;
+  bool stopped_ = false;
+
+  int evaluations_ = 0;
+  bool evaluation_failed_ = false;
+  double best_residual_ = HUGE_VAL;
+  bool best_minimum_norm_ = false;
+  Eigen::VectorXd best_state_;
   std::vector<IterationRecord> history_;
 };
+
+SolveStatus status_of(nlopt_result r) {
+  switch (r) {
+    case NLOPT_SUCCESS:
+    case NLOPT_STOPVAL_REACHED:
+    case NLOPT_FTOL_REACHED:
+    case NLOPT_XTOL_REACHED:
+    case NLOPT_ROUNDOFF_LIMITED: return SolveStatus::kNoProgress;  // stopped short of the forward criterion
+    case NLOPT_MAXEVAL_REACHED:
+    case NLOPT_MAXTIME_REACHED: return SolveStatus::kIterationLimit;
+    default: return SolveStatus::kNumericalFailure;  // FAILURE, INVALID_ARGS, OUT_OF_MEMORY, FORCED_STOP
+  }
+}
 
 class NloptBackend final : public ForwardBackend {
  public:
@@ -176,75 +225,94 @@ class NloptBackend final : public ForwardBackend {
       rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
       return rep;
     };
-    if (options_.max_iterations < 1) {
-      std::ostringstream os;
-      os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-      return finish(SolveStatus::kInvalidOptions, os.str());
-    }
-    if (!(options_.residual_tolerance > 0)) {
-      std::ostringstream os;
-      os << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
-      return finish(SolveStatus::kInvalidOptions, os.str());
-    }
-    const double tol = options_.residual_tolerance;
+    std::ostringstream why;
+    if (options_.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
+    else if (!(options_.residual_tolerance > 0))
+      why << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
+    if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());
+    const bool slsqp = method_ == NloptMethod::kSlsqp;
+    const ForwardBackendOptions shared_default;
+    const double tol = options_.residual_tolerance == shared_default.residual_tolerance
+                           ? kNloptDefaultResidualTolerance
+                           : options_.residual_tolerance;
+    const int max_evaluations = !slsqp && options_.max_iterations == shared_default.max_iterations
+                                    ? kNloptAuglagDefaultMaxEvaluations
+                                    : options_.max_iterations;
 
     EnergyEquilibrium energy(problem.model(), problem.inputs(), problem.load());
-    NloptEnergyProblem p(problem, energy);
-    const int n = p.size();
+    NloptEnergyProblem p(problem, energy, tol, max_evaluations);
+    const unsigned n = static_cast<unsigned>(p.size());
     Eigen::VectorXd z = p.to_scaled(energy_variables(problem, *x));
     if (!z.allFinite()) return finish(SolveStatus::kNumericalFailure, "the start state is not finite");
 
-    const bool slsqp = method_ == NloptMethod::kSlsqp;
-    OptHandle opt(nlopt_create(slsqp ? NLOPT_LD_SLSQP : NLOPT_AUGLAG, static_cast<unsigned>(n)));
+    const nlopt_algorithm algorithm = slsqp ? NLOPT_LD_SLSQP : NLOPT_AUGLAG;
+    OptHandle opt(nlopt_create(algorithm, n));
     if (!opt) return finish(SolveStatus::kNumericalFailure, "NLopt could not create the optimiser");
-    p.set_optimizer(opt.get());
-    const Eigen::VectorXd ctol = Eigen::VectorXd::Constant(EnergyLayout::kNumConstraints, env_or("PPCM_CTOL", 0.1) * tol);
-    nlopt_set_min_objective(opt.get(), &NloptEnergyProblem::objective, &p);
-    nlopt_add_equality_mconstraint(opt.get(), EnergyLayout::kNumConstraints, &NloptEnergyProblem::closure, &p,
-                                   ctol.data());
-    nlopt_set_xtol_rel(opt.get(), env_or("PPCM_XTOL_REL", 0));
-    nlopt_set_xtol_abs1(opt.get(), env_or("PPCM_XTOL_ABS", 0));
-    nlopt_set_ftol_rel(opt.get(), env_or("PPCM_FTOL_REL", 0));
-    nlopt_set_ftol_abs(opt.get(), env_or("PPCM_FTOL_ABS", 0));
-    nlopt_set_maxeval(opt.get(), static_cast<int>(env_or("PPCM_MAXEVAL", options_.max_iterations)));
-    if (!slsqp) {
-      OptHandle local(nlopt_create(static_cast<nlopt_algorithm>(env_or("PPCM_LOCAL", NLOPT_LD_LBFGS)), static_cast<unsigned>(n)));
-      nlopt_set_xtol_rel(local.get(), env_or("PPCM_LXTOL_REL", 0));
-      nlopt_set_xtol_abs1(local.get(), env_or("PPCM_LXTOL_ABS", 0));
-      nlopt_set_ftol_rel(local.get(), env_or("PPCM_LFTOL_REL", 0));
-      nlopt_set_ftol_abs(local.get(), env_or("PPCM_LFTOL_ABS", 0));
-      nlopt_set_local_optimizer(opt.get(), local.get());
+    p.attach(opt.get());
+    // NLopt's own tests are only the fallback that ends a stalled run: a
+    // closure within tol/10 counts as feasible, and steps that change no
+    // joint torque or pose coordinate by tol/10 end the run (XTOL_REACHED).
+    // Energy changes (ftol) are off: at the accuracy sought they are below
+    // the rounding of V (~1e-16 |V|).
+    const Eigen::VectorXd closure_tol = Eigen::VectorXd::Constant(EnergyLayout::kNumConstraints, 0.1 * tol);
+    const Eigen::VectorXd step_tol = p.step_tolerance(0.1 * tol);
+    nlopt_result setup = nlopt_set_min_objective(opt.get(), &NloptEnergyProblem::objective, &p);
+    if (setup > 0)
+      setup = nlopt_add_equality_mconstraint(opt.get(), EnergyLayout::kNumConstraints, &NloptEnergyProblem::closure,
+                                             &p, closure_tol.data());
+    if (setup > 0) setup = nlopt_set_xtol_abs(opt.get(), step_tol.data());
+    if (setup > 0) setup = nlopt_set_maxeval(opt.get(), max_evaluations);
+    if (setup > 0 && !slsqp) {
+      // The subproblems min V + rho/2 |c + lambda/rho|^2 grow stiff as rho
+      // grows; L-BFGS stalls on them (|r| 1e-8..1e-5 in 5000 evaluations),
+      // the preconditioned truncated Newton does not. Its own stopping
+      // tests (gradient, rounding) are kept.
+      OptHandle local(nlopt_create(NLOPT_LD_TNEWTON_PRECOND_RESTART, n));
+      if (!local) return finish(SolveStatus::kNumericalFailure, "NLopt could not create the local optimiser");
+      setup = nlopt_set_local_optimizer(opt.get(), local.get());  // copies it
+    }
+    if (setup <= 0) {
+      std::ostringstream os;
+      os << "NLopt refused the set-up: " << nlopt_result_to_string(setup);
+      if (const char* err = nlopt_get_errmsg(opt.get())) os << " (" << err << ")";
+      return finish(SolveStatus::kInvalidOptions, os.str());
     }
 
     double f_min = 0.0;
     const nlopt_result result = nlopt_optimize(opt.get(), z.data(), &f_min);
     rep.iterations = p.evaluations();
     rep.history = std::move(p.history());
+    rep.residual_inf = p.best_residual();
 
-    Eigen::VectorXd state;
-    bool full_rank = true;
-    rep.residual_inf = p.forward_residual(p.from_scaled(z), &state, &full_rank);
+    const char* const algorithm_name = nlopt_algorithm_to_string(algorithm);
     std::ostringstream os;
-    os << "NLopt " << nlopt_result_to_string(result) << " after " << rep.iterations
-       << " objective evaluations, |r|_inf = " << rep.residual_inf;
-    if (const char* err = nlopt_get_errmsg(opt.get())) os << " (" << err << ")";
-    if (p.failed()) return finish(SolveStatus::kNumericalFailure, os.str() + "; the energy form cannot be evaluated at a trial point");
-    switch (result) {
-      case NLOPT_SUCCESS:
-      case NLOPT_STOPVAL_REACHED:
-      case NLOPT_FTOL_REACHED:
-      case NLOPT_XTOL_REACHED:
-        if (rep.residual_inf <= tol) {
-          *x = state;
-          return finish(SolveStatus::kConverged, os.str());
-        }
-        os << " > " << tol;
-        return finish(SolveStatus::kNoProgress, os.str());
-      case NLOPT_MAXEVAL_REACHED:
-      case NLOPT_MAXTIME_REACHED: return finish(SolveStatus::kIterationLimit, os.str());
-      case NLOPT_ROUNDOFF_LIMITED: return finish(SolveStatus::kNoProgress, os.str());
-      default: return finish(SolveStatus::kNumericalFailure, os.str());
+    const auto evaluations = [&] {
+      os << rep.iterations << " objective evaluation" << (rep.iterations == 1 ? "" : "s");
+    };
+    if (p.criterion_met()) {
+      os << "converged in ";
+      evaluations();
+      os << ", |r|_inf = " << rep.residual_inf;
+      if (p.best_minimum_norm()) os << " (the tip wrenches are not unique: minimum-norm multipliers)";
+      *x = p.best_state();
+      return finish(SolveStatus::kConverged, os.str());
     }
+    SolveStatus status = status_of(result);
+    if (p.evaluation_failed()) {
+      os << algorithm_name << ": the energy form is not finite at a trial point, after ";
+      evaluations();
+      status = SolveStatus::kNumericalFailure;
+    } else if (p.budget_exhausted()) {
+      os << algorithm_name << " stopped at its budget (MAXEVAL_REACHED) of ";
+      evaluations();
+      status = SolveStatus::kIterationLimit;
+    } else {
+      os << algorithm_name << " ended with " << nlopt_result_to_string(result) << " after ";
+      evaluations();
+      if (const char* err = nlopt_get_errmsg(opt.get())) os << " (" << err << ")";
+    }
+    os << "; smallest |r|_inf = " << rep.residual_inf << " > " << tol;
+    return finish(status, os.str());
   }
 
  private:
