@@ -16,6 +16,7 @@ add_executable(ppcm_forward_tests
   test_forward_physics.cpp
   test_newton.cpp
   test_backends.cpp
+  test_inverse.cpp
 )
 target_link_libraries(ppcm_forward_tests PRIVATE ppcm::solvers ppcm_solver_newton GTest::gtest_main)
 gtest_discover_tests(ppcm_forward_tests DISCOVERY_TIMEOUT 60)
@@ -36,3 +37,34 @@ gtest_discover_tests(ppcm_problem_tests DISCOVERY_TIMEOUT 60)
 add_executable(ppcm_nlopt_tests test_nlopt_backend.cpp)
 target_link_libraries(ppcm_nlopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_nlopt_tests DISCOVERY_TIMEOUT 60)
+
+# The Ipopt backend against newton-dense. Its MUMPS is not thread-safe: the
+# tests solve one after another on one thread (separate processes are fine).
+add_executable(ppcm_ipopt_tests test_ipopt_backend.cpp)
+target_link_libraries(ppcm_ipopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_ipopt_tests DISCOVERY_TIMEOUT 60)
+
+# CI's benchmark floors (issue: a slower or less robust solver is noticed).
+# Alone on the machine, so that the ratios are not skewed by other tests.
+if(PPCM_BUILD_BENCHMARKS)
+  add_test(NAME benchmark_floors
+           COMMAND bash ${PROJECT_SOURCE_DIR}/benchmarks/ci_check.sh $<TARGET_FILE_DIR:ppcm_forward_benchmarks>)
+  set_tests_properties(benchmark_floors PROPERTIES RUN_SERIAL TRUE TIMEOUT 1800)
+endif()
+
+# The inverse problem's objectives and the compliance sensitivity they use,
+# against the equilibrium analysis and central differences.
+add_executable(ppcm_inverse_objective_tests test_inverse_objectives.cpp)
+target_link_libraries(ppcm_inverse_objective_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_inverse_objective_tests DISCOVERY_TIMEOUT 60)
+
+# The Ceres backends (analytic and numeric Jacobian) against newton-dense.
+add_executable(ppcm_ceres_tests test_ceres_backend.cpp)
+target_link_libraries(ppcm_ceres_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_ceres_tests DISCOVERY_TIMEOUT 60)
+
+# The NLopt inverse backends (SLSQP, multistart) against the Gauss-Newton
+# `newton` inverse backend and the forward round trip.
+add_executable(ppcm_nlopt_inverse_tests test_nlopt_inverse.cpp)
+target_link_libraries(ppcm_nlopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_nlopt_inverse_tests DISCOVERY_TIMEOUT 60)

@@ -1,6 +1,7 @@
 #include "ppcm/core/limb_kinematics.hpp"
 
 #include <cmath>
+#include <utility>
 
 namespace ppcm {
 
@@ -64,6 +65,69 @@ void limb_tip_point_jacobian(const LimbKinematics& kin,
   const auto& J = kin.spatial_jacobian;
   const Vec2 pt = perp(kin.tip.t);
   for (int i = 0; i < J.cols(); ++i) Jp.col(i) = J.col(i).head<2>() + J(2, i) * pt;
+}
+
+namespace {
+Vec2 tip_point_derivative(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J, const Vec2& tip_perp, int c) {
+  return J.col(c).head<2>() + J(2, c) * tip_perp;
+}
+}  // namespace
+
+Vec2 limb_tip_point_third_derivative(const LimbKinematics& kin, int i, int k, int l) {
+  const auto& J = kin.spatial_jacobian;
+  // Sort so that c = l is the largest; i, k are the other two.
+  if (i > k) std::swap(i, k);
+  if (k > l) std::swap(k, l);
+  if (i > k) std::swap(i, k);
+  return -J(2, i) * J(2, k) * tip_point_derivative(J, perp(kin.tip.t), l);
+}
+
+void limb_tip_force_hessian_gradient(const LimbKinematics& kin, const Vec2& f,
+                                     const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> g) {
+  // f . d^3 p_tip/(i, k, a) = omega_r omega_s h_c with h_c = -f . d_c, c the
+  // largest index and {r, s} the rest. Grouping the pairs (i, k) by their
+  // largest index c (the "shells" of P),
+  //   one_c = sum_{max(i,k)=c} omega_min(i,k) P(i, k),
+  // a pair before a contributes h_a omega_c one_c, a pair not before it
+  // omega_a h_c one_c:
+  //   g(a) = h_a sum_{c<a} omega_c one_c + omega_a (h_a one_a + sum_{c>a} h_c one_c).
+  const auto& J = kin.spatial_jacobian;
+  const int m = static_cast<int>(J.cols());
+  const Vec2 tp = perp(kin.tip.t);
+  auto h = [&](int c) { return -f.dot(tip_point_derivative(J, tp, c)); };
+  double after = 0.0;  // sum_{c>a} h_c one_c, all c first
+  for (int c = 0; c < m; ++c) {
+    double one = J(2, c) * P(c, c);
+    for (int i = 0; i < c; ++i) one += J(2, i) * (P(i, c) + P(c, i));
+    g(c) = one;  // held in g until a = c is reached
+    after += h(c) * one;
+  }
+  double before = 0.0;  // sum_{c<a} omega_c one_c
+  for (int a = 0; a < m; ++a) {
+    const double one = g(a), ha = h(a);
+    after -= ha * one;
+    g(a) = ha * before + J(2, a) * (ha * one + after);
+    before += J(2, a) * one;
+  }
+}
+
+void limb_tip_point_jacobian_gradient(const LimbKinematics& kin,
+                                      const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& Q,
+                                      Eigen::Ref<Eigen::VectorXd> g) {
+  // sum_i Q_i . omega_min(i,a) perp(d_max(i,a))
+  //   = perp(d_a) . sum_{i<a} omega_i Q_i + omega_a sum_{i>=a} Q_i . perp(d_i).
+  const auto& J = kin.spatial_jacobian;
+  const int m = static_cast<int>(J.cols());
+  const Vec2 tp = perp(kin.tip.t);
+  double tail = 0.0;  // sum_{i>=a} Q_i . perp(d_i)
+  for (int i = 0; i < m; ++i) tail += Q.col(i).dot(perp(tip_point_derivative(J, tp, i)));
+  Vec2 head = Vec2::Zero();  // sum_{i<a} omega_i Q_i
+  for (int a = 0; a < m; ++a) {
+    const Vec2 pd = perp(tip_point_derivative(J, tp, a));
+    g(a) = pd.dot(head) + J(2, a) * tail;
+    tail -= Q.col(a).dot(pd);
+    head += J(2, a) * Q.col(a);
+  }
 }
 
 std::vector<Vec2> strip_points(const LimbChain& chain, const LimbKinematics& kin) {

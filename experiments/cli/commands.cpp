@@ -1,6 +1,7 @@
 #include "commands.hpp"
 
 #include <CLI/CLI.hpp>
+#include <Eigen/Eigenvalues>
 
 #include "arguments.hpp"
 #include "forward_output.hpp"
@@ -78,8 +79,10 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
     const Eigen::Matrix3d K = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
     if ((K - K.transpose()).norm() > 1e-9 * K.norm())
       throw UsageError("--target-stiffness must be symmetric (a stiffness is); got '" + *a.target_stiffness + "'");
-    if (K.norm() == 0) throw UsageError("--target-stiffness must not be zero");
-    objective = make_target_stiffness_objective(K, length);
+    if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(K).eigenvalues().minCoeff() <= 0)
+      throw UsageError("--target-stiffness must be positive definite (a stable stiffness is); got '" +
+                       *a.target_stiffness + "'");
+    objective = make_target_stiffness_objective(K);
   } else if (a.objective == "max-stiffness") {
     if (!a.direction) throw UsageError("--objective max-stiffness needs --direction dx,dy,dphi");
     const Eigen::Vector3d d = parse_vector("--direction", *a.direction, 3);

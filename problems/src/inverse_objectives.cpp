@@ -1,5 +1,6 @@
 #include "ppcm/problems/inverse_objectives.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include "ppcm/problems/compliance_sensitivity.hpp"
@@ -50,8 +51,10 @@ Eigen::Matrix3d stiffness_scaling(double length) { return Eigen::Vector3d(1, 1, 
 
 class TargetStiffnessObjective final : public InverseObjective {
  public:
-  TargetStiffnessObjective(const Eigen::Matrix3d& target, double length)
-      : S_(stiffness_scaling(length)), target_scaled_(S_ * target * S_), norm2_(target_scaled_.squaredNorm()) {}
+  explicit TargetStiffnessObjective(const Eigen::Matrix3d& target) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (target + target.transpose()));
+    T_ = eig.eigenvectors() * eig.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  }
   std::string name() const override { return "target-stiffness"; }
   bool uses_stiffness() const override { return true; }
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
@@ -60,11 +63,11 @@ class TargetStiffnessObjective final : public InverseObjective {
     Eigen::FullPivLU<Eigen::Matrix3d> lu(C);
     if (!lu.isInvertible()) return false;
     const Eigen::Matrix3d K = lu.inverse();
-    const Eigen::Matrix3d E = S_ * K * S_ - target_scaled_;
-    *v = E.squaredNorm() / norm2_;
+    const Eigen::Matrix3d E = T_ * K * T_ - Eigen::Matrix3d::Identity();
+    *v = E.squaredNorm();
     if (g) {
-      // df/dK = 2 S E S / |K_t~|^2; dK = -K dC K, so df/dC = -K^T (df/dK) K^T.
-      const Eigen::Matrix3d dK = 2.0 * S_ * E * S_ / norm2_;
+      // df/dK = 2 T E T; dK = -K dC K, so df/dC = -K^T (df/dK) K^T.
+      const Eigen::Matrix3d dK = 2.0 * T_ * E * T_;
       const Eigen::Matrix3d G = -K.transpose() * dK * K.transpose();
       compliance_sensitivity(p, y, &C, &G, g);
     }
@@ -72,8 +75,7 @@ class TargetStiffnessObjective final : public InverseObjective {
   }
 
  private:
-  Eigen::Matrix3d S_, target_scaled_;
-  double norm2_;
+  Eigen::Matrix3d T_;  // K_t^-1/2
 };
 
 class MaxStiffnessObjective final : public InverseObjective {
@@ -103,8 +105,8 @@ std::unique_ptr<InverseObjective> make_nearest_objective(const Inputs& reference
   return std::make_unique<NearestObjective>(reference, length);
 }
 std::unique_ptr<InverseObjective> make_min_energy_objective() { return std::make_unique<MinEnergyObjective>(); }
-std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target, double length) {
-  return std::make_unique<TargetStiffnessObjective>(target, length);
+std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target) {
+  return std::make_unique<TargetStiffnessObjective>(target);
 }
 std::unique_ptr<InverseObjective> make_max_stiffness_objective(const Eigen::Vector3d& direction, double length) {
   return std::make_unique<MaxStiffnessObjective>(direction, length);

@@ -47,6 +47,28 @@ void limb_tip_force_hessian(const LimbKinematics& kin, const se2::Vec2& f,
 // d p_tip / d theta_i = v_i + omega_i perp(p_tip) (2 x m).
 void limb_tip_point_jacobian(const LimbKinematics& kin, Eigen::Ref<Eigen::Matrix<double, 2, Eigen::Dynamic>> J);
 
+// Higher derivatives of the tip point. With d_c = d p_tip / d theta_c and
+// omega the joints' angular rates (1 revolute, 0 prismatic): for a set of
+// joints with largest index c, each further derivative by a joint a applies
+// omega_a perp to d_c (a joint before c turns the chain after c; one after
+// c, or a second prismatic, leaves it). So
+//   d^2 p_tip / (d theta_i d theta_k)              = omega_e perp(d_c),
+//   d^3 p_tip / (d theta_i d theta_k d theta_l)    = -omega_a omega_b d_c,
+// c the largest of the indices and {e} / {a, b} the others (one c removed).
+se2::Vec2 limb_tip_point_third_derivative(const LimbKinematics& kin, int i, int k, int l);
+
+// g(a) = d/d theta_a sum_{i,k} P(i, k) f . d^2 p_tip/(d theta_i d theta_k)
+// with P (m x m) and f held: the joint gradient of <P, limb_tip_force_hessian>.
+// O(m^2), without forming the third-derivative tensor.
+void limb_tip_force_hessian_gradient(const LimbKinematics& kin, const se2::Vec2& f,
+                                     const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> g);
+
+// g(a) = d/d theta_a sum_i Q.col(i) . d p_tip/d theta_i with Q (2 x m) held:
+// the joint gradient of <Q, limb_tip_point_jacobian>. O(m).
+void limb_tip_point_jacobian_gradient(const LimbKinematics& kin,
+                                      const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& Q,
+                                      Eigen::Ref<Eigen::VectorXd> g);
+
 // The strip's shape: base point, the passive revolute joints' points, tip.
 std::vector<se2::Vec2> strip_points(const LimbChain& chain, const LimbKinematics& kin);
 

@@ -3,8 +3,7 @@
 //
 // Scaling. Translations and rotations are made commensurable with the strip
 // length l (mean over the limbs): q is measured in units of l, and for the
-// stiffness the rotation is measured as the arc l*phi, so that the scaled
-// K~ = S K S with S = diag(1, 1, 1/l) is in N/m throughout.
+// stiffness along a direction the rotation is measured as the arc l*phi.
 #pragma once
 
 #include <memory>
@@ -48,8 +47,11 @@ class NearestObjective final : public InverseObjective {
 std::unique_ptr<InverseObjective> make_nearest_objective(const Inputs& reference, double length);
 // `min-energy`: the elastic energy 1/2 sum theta^T K_p theta [J].
 std::unique_ptr<InverseObjective> make_min_energy_objective();
-// `target-stiffness`: |S (K - K_t) S|_F^2 / |S K_t S|_F^2 (relative, 0 when met).
-std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target, double length);
+// `target-stiffness`: |K_t^-1/2 (K - K_t) K_t^-1/2|_F^2 for a symmetric
+// positive definite target K_t: dimensionless, the same for every unit and
+// scaling, and every direction counts relative to the target's own stiffness
+// there (0 when met; <= 1e-4 means every relative error is within 1 %).
+std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target);
 // `max-stiffness`: the compliance d~^T C~ d~ along the unit scaled direction
 // d~ = (dx, dy, l dphi)/|.| [m/N], minimised; its inverse is the stiffness
 // along d [N/m].
