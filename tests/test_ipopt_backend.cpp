@@ -10,6 +10,9 @@
 #include <cstdio>
 #include <random>
 
+#include <Eigen/LU>
+
+#include "ppcm/core/limb_chain.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/problems/state_conversion.hpp"
@@ -55,13 +58,20 @@ double agreement_bound(const ForwardEquilibrium& p, const Eigen::VectorXd& x, do
   return Jinv.cwiseAbs().rowwise().sum().maxCoeff() * 2.0 * tol;
 }
 
-// The reference: newton-dense by continuation from the straight state.
-Eigen::VectorXd reference_equilibrium(const Model& m, const Inputs& u, const Wrench& load) {
+// The reference solver: newton-dense, except with the axial compliance, where
+// its dense LU stalls at |r|_inf ~ 2e-10 (the axial rows carry EA/l ~ 8e7 N/m)
+// and the structured "newton" (which newton-dense is tested against) is used.
+std::string reference_solver(const Model& m) {
+  return m.discretization.axial_compliance ? "newton" : "newton-dense";
+}
+
+// The reference equilibrium, by continuation from the straight state.
+void reference_equilibrium(const Model& m, const Inputs& u, const Wrench& load, Eigen::VectorXd* x) {
   ForwardSolveOptions opt;
-  opt.solver = "newton-dense";
+  opt.solver = reference_solver(m);
   const ForwardResult r = solve_forward(m, u, load, opt);
-  EXPECT_TRUE(r.report.converged()) << r.report.message;
-  return r.state;
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  *x = r.state;
 }
 
 void expect_same_equilibrium(const ForwardEquilibrium& p, const Eigen::VectorXd& got, const Eigen::VectorXd& want,
@@ -85,8 +95,15 @@ TEST_P(LagrangianHessian, MatchesFiniteDifferencesOfTheGradientAtABentConfigurat
   const EnergyLayout& L = problem.layout();
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  Eigen::VectorXd x(L.size());
-  for (int i = 0; i < L.size(); ++i) x(i) = 0.1 * uni(rng);  // bent strips (axial values too: any x is a point)
+  // Bent strips (0.1 rad per joint) and, with the axial compliance, axial
+  // joint values of the size a 2 N force gives (EA/l ~ 3e7 N/m): larger ones
+  // would only swamp the finite differences with the rounding of EA/l x.
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(L.size());
+  for (int j = 0; j < kNumLimbs; ++j)
+    for (int i = 0; i < L.np; ++i) {
+      const bool axial = problem.chain(j).types[LimbChain::kNumActuated + i] == JointType::kPrismatic;
+      x(L.theta(j) + i) = (axial ? 1e-6 : 0.1) * uni(rng);
+    }
   x.tail<3>() << 0.01, 0.22, 0.15;
   Multipliers lambda;
   for (int i = 0; i < 9; ++i) lambda(i) = 2.0 * uni(rng);
@@ -106,8 +123,9 @@ TEST_P(LagrangianHessian, MatchesFiniteDifferencesOfTheGradientAtABentConfigurat
   problem.lagrangian_hessian(x, lambda, sigma, data, &H);
 
   // Central differences: truncation ~h^2 |d^3 L| and rounding ~1e-16 |dL|/h,
-  // both near 1e-10 for h = 1e-5 with entries O(1) (K = EI/l ~ 0.7 N m,
-  // lambda . d2c ~ 2 N x 0.25 m).
+  // both near 1e-10 for h = 1e-5 with the bending entries O(1) (K = EI/l ~
+  // 0.7 N m, lambda . d2c ~ 2 N x 0.25 m); checked entry by entry against
+  // 1e-7 (1 + |H_ij|), which also covers the axial EA/l ~ 3e7 on the diagonal.
   const double h = 1e-5;
   Eigen::MatrixXd fd(L.size(), L.size());
   for (int i = 0; i < L.size(); ++i) {
@@ -116,7 +134,7 @@ TEST_P(LagrangianHessian, MatchesFiniteDifferencesOfTheGradientAtABentConfigurat
     xm(i) -= h;
     fd.col(i) = (lagrangian_gradient(xp) - lagrangian_gradient(xm)) / (2 * h);
   }
-  EXPECT_LT((H - fd).lpNorm<Eigen::Infinity>(), 1e-7 * std::max(1.0, H.lpNorm<Eigen::Infinity>()));
+  EXPECT_LT(((H - fd).array().abs() / (1.0 + H.array().abs())).maxCoeff(), 1e-7);
   EXPECT_LT((H - H.transpose()).lpNorm<Eigen::Infinity>(), 1e-12 * H.lpNorm<Eigen::Infinity>());
   // The sparsity the backend declares: everything outside the limb blocks and
   // the pose block is zero (to the finite-difference accuracy).
@@ -139,7 +157,8 @@ class IpoptAgainstNewton : public ::testing::TestWithParam<bool> {
 TEST_P(IpoptAgainstNewton, FromAPerturbedEquilibriumReachesTheSameEquilibrium) {
   const Model m = model();
   const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
-  const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
+  Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
   ASSERT_LT(forward_residual(problem, want), 1e-10);
 
   std::mt19937 rng(3);
@@ -153,8 +172,13 @@ TEST_P(IpoptAgainstNewton, FromAPerturbedEquilibriumReachesTheSameEquilibrium) {
   EXPECT_EQ(rep.solver, "ipopt");
   EXPECT_LE(rep.residual_inf, 1e-10);
   EXPECT_NEAR(forward_residual(problem, x), rep.residual_inf, 1e-15);
+  // With the exact Hessian, Newton's quadratic convergence from 1e-3 off: 3
+  // iterations measured (the Hessian with the multipliers' sign flipped
+  // takes 70 and more and does not reach 1e-10).
   EXPECT_GT(rep.iterations, 0);
+  EXPECT_LE(rep.iterations, 5);
   EXPECT_EQ(static_cast<int>(rep.history.size()), rep.iterations);
+  EXPECT_LT(rep.history.back().residual_inf, 1e-10);
   EXPECT_GT(rep.time_s, 0.0);
   expect_same_equilibrium(problem, x, want, 1e-10);
 }
@@ -162,18 +186,34 @@ TEST_P(IpoptAgainstNewton, FromAPerturbedEquilibriumReachesTheSameEquilibrium) {
 TEST_P(IpoptAgainstNewton, FromTheArcGuessReachesTheEquilibriumNewtonReaches) {
   const Model m = model();
   const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
-  const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
-  // The arc guess at a pose near the equilibrium's, no wrenches.
-  const Pose guess = pose_of(problem, want) + Pose(0.005, -0.005, 0.05);
+  Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
+  // The arc guess at the equilibrium's pose: strips of constant curvature, no wrenches.
+  const Pose guess = pose_of(problem, want);
 
   Eigen::VectorXd x_newton = guess_state(problem, guess);
-  const SolveReport rn = make_forward_backend("newton-dense")->solve(problem, &x_newton);
+  const SolveReport rn = make_forward_backend(reference_solver(m))->solve(problem, &x_newton);
   ASSERT_TRUE(rn.converged()) << rn.message;
   Eigen::VectorXd x = guess_state(problem, guess);
   const SolveReport rep = make_forward_backend("ipopt")->solve(problem, &x);
   ASSERT_TRUE(rep.converged()) << rep.message;
   expect_same_equilibrium(problem, x, x_newton, 1e-10);
   expect_same_equilibrium(problem, x, want, 1e-10);
+}
+
+// Ipopt minimises the energy, so from an arc guess 5 mm / 0.05 rad off it
+// still lands on the stable equilibrium (from there Newton on the residual
+// converges to an unstable one, of higher energy: 0.572 J against 0.559 J).
+TEST_P(IpoptAgainstNewton, FromAnOffsetArcGuessReachesTheStableEquilibrium) {
+  const Model m = model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
+  Eigen::VectorXd x = guess_state(problem, pose_of(problem, want) + Pose(0.005, -0.005, 0.05));
+  const SolveReport rep = make_forward_backend("ipopt")->solve(problem, &x);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  expect_same_equilibrium(problem, x, want, 1e-10);
+  EXPECT_TRUE(analyze_forward_state(problem, x).stable);
 }
 
 TEST_P(IpoptAgainstNewton, ContinuationFromTheStraightStateMatchesNewton) {
@@ -187,7 +227,9 @@ TEST_P(IpoptAgainstNewton, ContinuationFromTheStraightStateMatchesNewton) {
   EXPECT_GT(r.continuation_steps, 0);
   const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
   EXPECT_LE(forward_residual(problem, r.state), 1e-10);
-  expect_same_equilibrium(problem, r.state, reference_equilibrium(m, bent_inputs(), bent_load()), 1e-10);
+  Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
+  expect_same_equilibrium(problem, r.state, want, 1e-10);
 }
 
 INSTANTIATE_TEST_SUITE_P(AxialCompliance, IpoptAgainstNewton, ::testing::Bool(),
@@ -197,17 +239,63 @@ INSTANTIATE_TEST_SUITE_P(AxialCompliance, IpoptAgainstNewton, ::testing::Bool(),
 
 // Home, unloaded: the straight state is the equilibrium, but the axial forces
 // (the multipliers) are not determined there (MODEL.md §7). Ipopt must still
-// answer with the straight pose and a self-balanced set of wrenches.
-TEST(IpoptBackend, AnswersAtTheSingularHomeConfiguration) {
+// answer, with the straight pose and no self-stress: a self-stress would
+// change the lateral compliance, which must be newton-dense's and
+// L^3 / (3 * 12 EI) (MODEL.md §8) to the discretisation error.
+TEST(IpoptBackend, AnswersAtTheSingularHomeConfigurationWithoutSelfStress) {
   const Model m = default_model();
+  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
   ForwardSolveOptions opt;
   opt.solver = "ipopt";
-  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
   const ForwardResult r = solve_forward(m, home, Wrench::Zero(), opt);
   ASSERT_TRUE(r.report.converged()) << r.report.message;
   const ForwardEquilibrium problem(m, home, Wrench::Zero());
   EXPECT_LT((pose_of(problem, r.state) - Pose(0.0, 0.25, 0.0)).lpNorm<Eigen::Infinity>(), 1e-9);
   EXPECT_LE(forward_residual(problem, r.state), 1e-10);
+  EXPECT_FALSE(r.analysis.wrenches_unique);
+  // Wrenches of the size of the residual (1e-10): no self-stress.
+  EXPECT_LT(wrenches(problem, r.state).lpNorm<Eigen::Infinity>(), 1e-9);
+
+  opt.solver = "newton-dense";
+  const ForwardResult rn = solve_forward(m, home, Wrench::Zero(), opt);
+  ASSERT_TRUE(rn.report.converged()) << rn.report.message;
+  const double c_xx = r.analysis.compliance(0, 0);
+  // Both compliances come from the same analysis at states 1e-10 apart.
+  EXPECT_NEAR(c_xx, rn.analysis.compliance(0, 0), 1e-8 * c_xx);
+  const double EI = m.strips[0].bending_stiffness(), L = m.strips[0].length;
+  // The n-R model approaches the beam as O(1/n^2): 0.25 % at n = 20.
+  EXPECT_NEAR(c_xx * 3 * 12 * EI / (L * L * L), 1.0, 5e-3);
+}
+
+// A platform weight and a moment at home: the strips stay straight and the
+// platform does not move (the inextensible strips take it axially), and the
+// axial forces are not determined. The backend answers with the least-norm
+// ones: the weight shared equally, the moment by a force pair on the outer
+// strips, f = mz / (a3 - a1) (before its second run, Ipopt left the outer
+// strips near their buckling load, ~13.4 N).
+TEST(IpoptBackend, SharesAnAxialLoadAtHomeByLeastNorm) {
+  const Model m = default_model();
+  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
+  const double fy = -3.0, mz = 0.01;
+  ForwardSolveOptions opt;
+  opt.solver = "ipopt";
+  const ForwardResult r = solve_forward(m, home, Wrench(0.0, fy, mz), opt);
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  const ForwardEquilibrium problem(m, home, Wrench(0.0, fy, mz));
+  EXPECT_LT((pose_of(problem, r.state) - Pose(0.0, 0.25, 0.0)).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_FALSE(r.analysis.wrenches_unique);
+  const Multipliers w = tip_multipliers(problem, r.state);  // the platform's wrench on each tip
+  const double pair = mz / (m.attachments[2].x() - m.attachments[0].x());
+  // Wrenches within 1e-9 N: the residual (1e-10) over the least singular
+  // value kept in the least-norm solution (~0.05).
+  EXPECT_NEAR(w(1), fy / 3 - pair, 1e-9);
+  EXPECT_NEAR(w(4), fy / 3, 1e-9);
+  EXPECT_NEAR(w(7), fy / 3 + pair, 1e-9);
+  for (int j = 0; j < kNumLimbs; ++j) {
+    EXPECT_NEAR(w(3 * j), 0.0, 1e-9);
+    EXPECT_NEAR(w(3 * j + 2), 0.0, 1e-9);
+  }
+  EXPECT_TRUE(r.analysis.stable);
 }
 
 // A small lateral load at home: the platform moves by f / K_xx with
@@ -238,6 +326,25 @@ TEST(IpoptBackend, TooFewIterationsFromAFarStartIsReportedAsNotConverged) {
   EXPECT_NE(rep.message.find("Maximum_Iterations_Exceeded"), std::string::npos) << rep.message;
   EXPECT_GT(rep.residual_inf, 1e-10);
   EXPECT_LE(rep.iterations, 2);
+}
+
+// A tolerance below the rounding of the residual (its rows are O(1), so
+// |r|_inf cannot go much below 1e-16): Ipopt stops without reaching it and
+// the solve must say so, not claim convergence.
+TEST(IpoptBackend, AnUnreachableToleranceIsReportedAsNotConverged) {
+  const Model m = default_model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
+  ForwardBackendOptions o;
+  o.residual_tolerance = 1e-18;
+  Eigen::VectorXd x = want;
+  x.array() += 1e-4;
+  const SolveReport rep = make_forward_backend("ipopt", o)->solve(problem, &x);
+  EXPECT_FALSE(rep.converged());
+  EXPECT_EQ(rep.status, SolveStatus::kNoProgress) << rep.message;
+  EXPECT_NE(rep.message.find("Ipopt"), std::string::npos) << rep.message;
+  EXPECT_GT(rep.residual_inf, 1e-18);
 }
 
 TEST(IpoptBackend, RefusesInvalidOptions) {
@@ -271,7 +378,8 @@ TEST(IpoptBackend, DISABLED_TimingAgainstNewtonDense) {
   for (int n : {20, 80}) {
     const Model m = model_with(n, false);
     const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
-    const Eigen::VectorXd want = reference_equilibrium(m, bent_inputs(), bent_load());
+    Eigen::VectorXd want;
+  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
     std::mt19937 rng(3);
     std::normal_distribution<double> noise(0.0, 1.0);
     Eigen::VectorXd start = want;
@@ -285,7 +393,7 @@ TEST(IpoptBackend, DISABLED_TimingAgainstNewtonDense) {
         for (int k = 0; k < reps; ++k) {
           Eigen::VectorXd x = std::string(from) == "perturbed"
                                   ? start
-                                  : guess_state(problem, pose_of(problem, want) + Pose(0.005, -0.005, 0.05));
+                                  : guess_state(problem, pose_of(problem, want));
           rep = backend->solve(problem, &x);
           t += rep.time_s;
         }

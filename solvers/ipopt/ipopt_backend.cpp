@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <sstream>
 
+#include <Eigen/SVD>
 #include <IpIpoptApplication.hpp>
 #include <IpOptionsList.hpp>
 #include <IpSolveStatistics.hpp>
@@ -162,7 +164,8 @@ class EnergyTnlp final : public Ipopt::TNLP {
   // the restoration phase inf_du is that of the restoration problem). These
   // are the energy form's KKT conditions, equal to the forward residual's
   // rows up to the change of moment point; the forward residual itself is
-  // evaluated only at the end.
+  // evaluated only at the end. step_inf is the accepted primal step (joints
+  // and pose; Ipopt's d_norm leaves out the multipliers).
   bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number inf_du, Number,
                              Number d_norm, Number, Number, Number alpha_pr, Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
@@ -246,11 +249,62 @@ SolveStatus failure_status(Ipopt::ApplicationReturnStatus s) {
   }
 }
 
+// Where the closure Jacobian A counts as singular: singular values below
+// this fraction of the largest. Parallel straight strips (MODEL.md §7) give
+// 1e-9 and below; the bent configurations of the tests, 1e-2.
+constexpr double kSingularClosure = 1e-6;
+// The second run starts at an equilibrium and only straightens what the
+// self-stress held: a few iterations where it works (0 to 3 measured); where
+// it does not, the closure was not singular enough and it would creep.
+constexpr int kMaxSecondRunIterations = 10;
+
+// The closure Jacobian A at x through its singular values: whether it
+// counts as singular, and the multipliers of least norm that make x
+// stationary, A^T lambda = grad V in least squares with the singular
+// directions of A left out (no self-stress along them).
+struct ClosureSingularity {
+  bool singular = false;
+  double largest_singular_value = 0.0;
+  Multipliers least_norm_multipliers = Multipliers::Zero();
+};
+
+ClosureSingularity closure_singularity(const EnergyEquilibrium& energy, const Eigen::VectorXd& x) {
+  EnergyData data = energy.make_data();
+  Eigen::VectorXd gradient;
+  Eigen::MatrixXd A;
+  energy.evaluate_constraints(x, nullptr, data);
+  energy.constraint_jacobian(data, &A);
+  energy.energy_gradient(x, &gradient);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A.transpose(), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  svd.setThreshold(kSingularClosure);
+  ClosureSingularity out;
+  const Eigen::VectorXd& sv = svd.singularValues();
+  out.largest_singular_value = sv(0);
+  out.singular = sv(sv.size() - 1) < kSingularClosure * sv(0);
+  out.least_norm_multipliers = svd.solve(gradient);
+  return out;
+}
+
 class IpoptBackend final : public ForwardBackend {
  public:
   explicit IpoptBackend(const ForwardBackendOptions& o) : options_(o) {}
   std::string name() const override { return "ipopt"; }
 
+  // Two runs where the closure is singular at the answer. Near parallel
+  // straight strips the multipliers are not determined (MODEL.md §7), and
+  // Ipopt's exact KKT steps, unregularised because its inertia test does not
+  // see the near-singularity, move them far along the self-stress
+  // direction: the answer is an equilibrium of the model, but with an
+  // arbitrary self-stress (e.g. the outer strips at their buckling load
+  // under a platform weight), which changes the stiffness and stability
+  // reported. So where the first run ends at a singular closure, a second
+  // run starts there from the least-norm multipliers with Ipopt's
+  // constraint regularisation always on (perturb_always_cd, delta_c fixed):
+  // it freezes the multipliers along directions whose singular value s has
+  // s^2 << delta_c and is Newton's step where s^2 >> delta_c, like the
+  // minimum-norm steps of the reference backends. Regularising every solve
+  // instead would slow convergence where s^2 ~ delta_c (near, not at, the
+  // straight configuration).
   SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
     const auto t0 = std::chrono::steady_clock::now();
     SolveReport rep;
@@ -271,48 +325,99 @@ class IpoptBackend final : public ForwardBackend {
     if (!initialize()) return finish(SolveStatus::kInvalidOptions, "Ipopt refused the options");
 
     const EnergyEquilibrium energy(problem.model(), problem.inputs(), problem.load());
-    const Multipliers lambda0 = tip_multipliers(problem, *x);
-    // Warm-start the multipliers from the incoming wrenches when there are
-    // any; a state without wrenches (a guess, the straight state) gets
-    // Ipopt's least-squares estimate instead, which is closer than zero.
-    app_->Options()->SetStringValue("warm_start_init_point", (lambda0.array() == 0.0).all() ? "no" : "yes");
-    Ipopt::SmartPtr<EnergyTnlp> tnlp =
-        new EnergyTnlp(energy, energy_variables(problem, *x), lambda0, options_.max_iterations);
-    const Ipopt::ApplicationReturnStatus status = app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(tnlp)));
-
-    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
-    rep.iterations = Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(tnlp->history().size());
-    rep.history = tnlp->history();
-    if (!tnlp->has_solution()) {
-      os << "Ipopt ended with " << ipopt_status_name(status) << " before returning an iterate";
-      return finish(failure_status(status), os.str());
+    // The multipliers start from the incoming wrenches, zero for a guess or
+    // the straight state: Ipopt's own least-squares estimate at a bowed
+    // straight state is the self-stress that holds the bow (the strips'
+    // buckling load), the very thing to avoid.
+    Run run = optimize(energy, energy_variables(problem, *x), tip_multipliers(problem, *x), 0.0,
+                       options_.max_iterations, &rep);
+    if (!run.tnlp->has_solution()) {
+      os << "Ipopt ended with " << ipopt_status_name(run.status) << " before returning an iterate";
+      return finish(failure_status(run.status), os.str());
     }
-    // Judged, like every backend, on the forward residual of the state.
-    *x = forward_state(problem, tnlp->solution(), tnlp->solution_multipliers());
-    ForwardData data = problem.make_data();
-    Eigen::VectorXd r;
-    if (!problem.evaluate(*x, &r, nullptr, data) || !r.allFinite()) {
-      os << "Ipopt ended with " << ipopt_status_name(status) << " at a state whose residual cannot be evaluated";
+    rep.residual_inf = forward_residual(problem, *run.tnlp, x);
+
+    bool least_norm = false;
+    if (run.succeeded()) {
+      const ClosureSingularity closure = closure_singularity(energy, run.tnlp->solution());
+      if (closure.singular) {
+        const double delta_c = std::pow(10 * kSingularClosure * closure.largest_singular_value, 2);
+        Run second = optimize(energy, run.tnlp->solution(), closure.least_norm_multipliers, delta_c,
+                              std::min(options_.max_iterations, kMaxSecondRunIterations), &rep);
+        Eigen::VectorXd x2;
+        const double r2 = second.tnlp->has_solution() ? forward_residual(problem, *second.tnlp, &x2) : HUGE_VAL;
+        if (second.succeeded() && r2 <= options_.residual_tolerance) {
+          x->swap(x2);
+          rep.residual_inf = r2;
+          run = second;
+          least_norm = true;
+        }
+      }
+    }
+    if (!std::isfinite(rep.residual_inf)) {
+      os << "Ipopt ended with " << ipopt_status_name(run.status) << " at a state whose residual cannot be evaluated";
       return finish(SolveStatus::kNumericalFailure, os.str());
     }
-    rep.residual_inf = r.lpNorm<Eigen::Infinity>();
-    const bool ipopt_succeeded = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
-    if (ipopt_succeeded && rep.residual_inf <= options_.residual_tolerance) {
+    if (run.succeeded() && rep.residual_inf <= options_.residual_tolerance) {
       os << "converged in " << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
+      if (least_norm) os << " (singular closure: the tip wrenches are the least-norm ones)";
       return finish(SolveStatus::kConverged, os.str());
     }
-    if (ipopt_succeeded) {
-      os << "Ipopt reported " << ipopt_status_name(status) << " after " << rep.iterations
+    if (run.succeeded()) {
+      os << "Ipopt reported " << ipopt_status_name(run.status) << " after " << rep.iterations
          << " iterations, but the forward residual |r|_inf = " << rep.residual_inf << " is above the tolerance "
          << options_.residual_tolerance;
       return finish(SolveStatus::kNoProgress, os.str());
     }
-    os << "Ipopt ended with " << ipopt_status_name(status) << " after " << rep.iterations
+    os << "Ipopt ended with " << ipopt_status_name(run.status) << " after " << rep.iterations
        << " iterations, |r|_inf = " << rep.residual_inf;
-    return finish(failure_status(status), os.str());
+    return finish(failure_status(run.status), os.str());
   }
 
  private:
+  struct Run {
+    Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+    Ipopt::SmartPtr<EnergyTnlp> tnlp;
+    // Solved_To_Acceptable_Level counts: the forward residual decides.
+    bool succeeded() const { return status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level; }
+  };
+
+  // One Ipopt run from (x0, lambda0); delta_c > 0 keeps that constraint
+  // regularisation on in every step. Adds its iterations and history to rep.
+  Run optimize(const EnergyEquilibrium& energy, const Eigen::VectorXd& x0, const Multipliers& lambda0,
+               double delta_c, int max_iterations, SolveReport* rep) {
+    Ipopt::OptionsList& o = *app_->Options();
+    o.SetIntegerValue("max_iter", max_iterations);
+    o.SetStringValue("perturb_always_cd", delta_c > 0 ? "yes" : "no");
+    if (delta_c > 0) o.SetNumericValue("jacobian_regularization_value", delta_c);
+    Run run;
+    run.tnlp = new EnergyTnlp(energy, x0, lambda0, max_iterations);
+    {
+      // Debian's MUMPS keeps global state: one Ipopt solve at a time in the process.
+      static std::mutex ipopt_mutex;
+      std::lock_guard<std::mutex> lock(ipopt_mutex);
+      run.status = app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(run.tnlp)));
+    }
+    const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
+    const int done = rep->iterations;
+    for (IterationRecord rec : run.tnlp->history()) {
+      rec.iteration += done;
+      rep->history.push_back(rec);
+    }
+    rep->iterations += Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(run.tnlp->history().size());
+    return run;
+  }
+
+  // The forward state of the run's last iterate and its forward residual
+  // |r|_inf, the judge of every backend (infinite where it cannot be evaluated).
+  static double forward_residual(const ForwardEquilibrium& problem, const EnergyTnlp& tnlp, Eigen::VectorXd* state) {
+    *state = forward_state(problem, tnlp.solution(), tnlp.solution_multipliers());
+    ForwardData data = problem.make_data();
+    Eigen::VectorXd r;
+    if (!problem.evaluate(*state, &r, nullptr, data) || !r.allFinite()) return HUGE_VAL;
+    return r.lpNorm<Eigen::Infinity>();
+  }
+
   // One application per backend, set up on first use and reused by every
   // solve (continuation calls solve many times).
   bool initialize() {
@@ -320,7 +425,6 @@ class IpoptBackend final : public ForwardBackend {
     app_ = new Ipopt::IpoptApplication(/*create_console_out=*/false);
     Ipopt::OptionsList& o = *app_->Options();
     bool ok = o.SetIntegerValue("print_level", 0) && o.SetStringValue("sb", "yes") &&
-              o.SetIntegerValue("max_iter", options_.max_iterations) &&
               // The internal NLP is then ours, so inf_pr / inf_du are in ppcm's units.
               o.SetStringValue("nlp_scaling_method", "none") &&
               // The forward residual's rows are the KKT conditions up to a change
@@ -329,7 +433,11 @@ class IpoptBackend final : public ForwardBackend {
               o.SetNumericValue("tol", 0.1 * options_.residual_tolerance) &&
               o.SetNumericValue("dual_inf_tol", 0.1 * options_.residual_tolerance) &&
               o.SetNumericValue("constr_viol_tol", 0.1 * options_.residual_tolerance) &&
-              o.SetNumericValue("compl_inf_tol", 0.1 * options_.residual_tolerance);
+              o.SetNumericValue("compl_inf_tol", 0.1 * options_.residual_tolerance) &&
+              // The multipliers given in get_starting_point are used.
+              o.SetStringValue("warm_start_init_point", "yes") &&
+              // delta_c = jacobian_regularization_value, fixed (see solve).
+              o.SetNumericValue("jacobian_regularization_exponent", 0.0);
     // An empty stream: no ipopt.opt is read from the working directory.
     std::istringstream no_option_file;
     ok = ok && app_->Initialize(no_option_file) == Ipopt::Solve_Succeeded;
