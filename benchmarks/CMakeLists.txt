@@ -7,3 +7,7 @@ target_link_libraries(ppcm_forward_benchmarks PRIVATE ppcm::solvers benchmark::b
 # Success rate and agreement of each backend over seeded random inputs.
 add_executable(ppcm_convergence_study convergence_study.cpp)
 target_link_libraries(ppcm_convergence_study PRIVATE ppcm::solvers nlohmann_json::nlohmann_json)
+
+# Inverse solves: path tracking with Gauss-Newton, cold solves per objective.
+add_executable(ppcm_inverse_benchmarks inverse_benchmarks.cpp)
+target_link_libraries(ppcm_inverse_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)

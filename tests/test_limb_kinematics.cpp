@@ -20,6 +20,8 @@
 
 #include <gtest/gtest.h>
 
+#include "matrices_near.hpp"
+
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/limb_kinematics.hpp"
 #include "ppcm/core/model.hpp"
@@ -43,30 +45,7 @@ constexpr double kFdTol = 1e-7;      // see the header comment
 constexpr double kExactTol = 1e-12;  // closed-form geometry of O(1) values
 constexpr int kRandomPoints = 5;
 
-::testing::AssertionResult matrices_near(const MatrixXd& analytic, const MatrixXd& reference, double atol,
-                                         double rtol = 0.0) {
-  if (analytic.rows() != reference.rows() || analytic.cols() != reference.cols())
-    return ::testing::AssertionFailure() << "size " << analytic.rows() << "x" << analytic.cols() << " vs "
-                                         << reference.rows() << "x" << reference.cols();
-  double worst = 0.0;
-  int wi = 0, wj = 0;
-  for (int i = 0; i < analytic.rows(); ++i)
-    for (int j = 0; j < analytic.cols(); ++j) {
-      const double error = std::abs(analytic(i, j) - reference(i, j));
-      const double excess = error == 0.0 ? 0.0 : error / (atol + rtol * std::abs(reference(i, j)));
-      if (!(excess <= worst)) {
-        worst = excess;
-        wi = i;
-        wj = j;
-      }
-    }
-  if (worst <= 1.0) return ::testing::AssertionSuccess();
-  std::ostringstream s;
-  s.precision(12);
-  s << "entry (" << wi << ", " << wj << "): analytic " << analytic(wi, wj) << ", reference " << reference(wi, wj)
-    << " (error " << std::abs(analytic(wi, wj) - reference(wi, wj)) << ", " << worst << " x tolerance)";
-  return ::testing::AssertionFailure() << s.str();
-}
+using ppcm::testing_support::matrices_near;
 
 // The chains under test: the default model's limb, the same with the axial
 // compliance, and a short chain on a tilted, offset rail with another strip.

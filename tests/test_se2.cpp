@@ -20,6 +20,8 @@
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
+#include "matrices_near.hpp"
+
 #include "ppcm/core/se2.hpp"
 
 namespace {
@@ -40,34 +42,7 @@ constexpr double kExactTol = 1e-12;  // identities: only round-off of O(1) value
 constexpr double kClosedFormTol = 1e-10;
 constexpr int kRandomPoints = 20;
 
-// |a - b| <= atol + rtol |b| entrywise; on failure names the worst entry.
-::testing::AssertionResult matrices_near(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& reference,
-                                         double atol, double rtol = 0.0) {
-  if (analytic.rows() != reference.rows() || analytic.cols() != reference.cols())
-    return ::testing::AssertionFailure() << "size " << analytic.rows() << "x" << analytic.cols() << " vs "
-                                         << reference.rows() << "x" << reference.cols();
-  double worst = 0.0;
-  int wi = 0, wj = 0;
-  for (int i = 0; i < analytic.rows(); ++i)
-    for (int j = 0; j < analytic.cols(); ++j) {
-      const double error = std::abs(analytic(i, j) - reference(i, j));
-      const double excess = error == 0.0 ? 0.0 : error / (atol + rtol * std::abs(reference(i, j)));
-      if (!(excess <= worst)) {  // also catches NaN
-        worst = excess;
-        wi = i;
-        wj = j;
-      }
-    }
-  if (worst <= 1.0) return ::testing::AssertionSuccess();
-  std::ostringstream s;
-  s.precision(12);
-  s << "entry (" << wi << ", " << wj << "): analytic " << analytic(wi, wj) << ", reference " << reference(wi, wj)
-    << " (error " << std::abs(analytic(wi, wj) - reference(wi, wj)) << ", " << worst << " x tolerance)\n"
-    << "analytic:\n"
-    << analytic << "\nreference:\n"
-    << reference;
-  return ::testing::AssertionFailure() << s.str();
-}
+using ppcm::testing_support::matrices_near;
 
 ::testing::AssertionResult same_element(const SE2& a, const SE2& b, double tol) {
   return matrices_near(a.matrix(), b.matrix(), tol);

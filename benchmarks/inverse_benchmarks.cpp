@@ -1,0 +1,110 @@
+// The inverse problem in the harness.
+//   inverse/track/newton/n     one `nearest` solve of a path of poses (a
+//                              circle of 5 mm and 0.05 rad around (0, 0.24,
+//                              0)), from the previous solution with the
+//                              previous inputs as reference: the 1 kHz
+//                              control-loop use.
+//   inverse/<objective>/<backend>/n
+//                              a whole ppcm::solve_inverse from the home
+//                              inputs (cold start: tracking, optimisation,
+//                              round trip).
+// Counters: converged (0/1), iterations, objective value.
+#include <cmath>
+#include <string>
+
+#include <benchmark/benchmark.h>
+
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
+
+namespace {
+
+using namespace ppcm;
+
+const Pose kCentre(0.0, 0.24, 0.0);
+
+Pose on_circle(int k, int points) {
+  const double a = 2 * M_PI * k / points;
+  return kCentre + Pose(0.005 * std::cos(a), 0.005 * std::sin(a), 0.05 * std::sin(a));
+}
+
+void track(benchmark::State& state) {
+  Model m = default_model();
+  m.discretization.segments = static_cast<int>(state.range(0));
+  const int points = 100;
+  // The first point of the path, solved once outside the timing.
+  NearestObjective home(straight_configuration(m).inputs, characteristic_length(m));
+  InverseResult first = solve_inverse(m, on_circle(0, points), Wrench::Zero(), home, {});
+  if (!first.report.converged()) {
+    state.SkipWithError(("no start on the path: " + first.report.message).c_str());
+    return;
+  }
+  auto newton = make_inverse_backend("newton");
+  Eigen::VectorXd y = first.y;
+  int k = 0, failures = 0, iterations = 0;
+  for (auto _ : state) {
+    k = (k + 1) % points;
+    InverseEquilibrium problem(m, on_circle(k, points), Wrench::Zero());
+    NearestObjective previous(y.head<6>(), characteristic_length(m));
+    const SolveReport rep = newton->solve(problem, previous, &y);
+    failures += !rep.converged();
+    iterations += rep.iterations;
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.counters["converged"] = failures == 0 ? 1 : 0;
+  state.counters["iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(track)->Name("inverse/track/newton")->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMicrosecond);
+
+void cold(benchmark::State& state, const std::string& objective_name, const std::string& backend) {
+  Model m = default_model();
+  m.discretization.segments = static_cast<int>(state.range(0));
+  const double l = characteristic_length(m);
+  const Pose pose(0.01, 0.235, 0.05);
+  std::unique_ptr<InverseObjective> objective;
+  if (objective_name == "nearest") objective = make_nearest_objective(straight_configuration(m).inputs, l);
+  if (objective_name == "min-energy") objective = make_min_energy_objective();
+  if (objective_name == "max-stiffness") objective = make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l);
+  if (objective_name == "target-stiffness") {
+    // The stiffness of a known equilibrium near the pose: attainable.
+    Inputs u;
+    u << -0.09, 0.1, 0.05, -0.1, 0.02, 0.15;
+    const ForwardResult f = solve_forward(m, u, Wrench::Zero(), {});
+    if (!f.report.converged() || !f.analysis.stiffness) {
+      state.SkipWithError("no target equilibrium");
+      return;
+    }
+    objective = make_target_stiffness_objective(*f.analysis.stiffness);
+  }
+  InverseSolveOptions opt;
+  opt.solver = backend;
+  InverseResult r;
+  for (auto _ : state) {
+    r = solve_inverse(m, pose, Wrench::Zero(), *objective, opt);
+    benchmark::DoNotOptimize(r.y.data());
+  }
+  state.counters["converged"] = r.report.converged() ? 1 : 0;
+  state.counters["iterations"] = r.report.iterations;
+  state.counters["objective"] = r.objective_value;
+}
+
+int register_all() {
+  for (const std::string& backend : inverse_backend_names())
+    for (const char* objective : {"nearest", "min-energy", "target-stiffness", "max-stiffness"}) {
+      auto probe = make_inverse_backend(backend);
+      Model m = default_model();
+      const bool nearest = std::string(objective) == "nearest";
+      if (!nearest && !probe->supports(*make_min_energy_objective())) continue;
+      if (nearest && !probe->supports(NearestObjective(Inputs::Zero(), 1.0))) continue;
+      benchmark::RegisterBenchmark(("inverse/" + std::string(objective) + "/" + backend).c_str(),
+                                   [objective, backend](benchmark::State& s) { cold(s, objective, backend); })
+          ->Arg(20)
+          ->Unit(benchmark::kMillisecond);
+    }
+  return 0;
+}
+const int registered = register_all();
+
+}  // namespace
+
+BENCHMARK_MAIN();
