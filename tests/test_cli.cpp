@@ -176,4 +176,49 @@ TEST(Cli, GuessPoseStartsFromThere) {
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(a["pose"][i].template get<double>(), b["pose"][i].template get<double>(), 1e-9);
 }
 
+TEST(Cli, InverseJsonHasTheInterfaceKeysAndTheDriveAngles) {
+  const Outcome r = run("inverse --json --pose 0.01,0.24,0.05");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"status", "message", "inputs", "motor_angles", "objective", "pose_error", "pose",
+                          "tip_wrenches", "compliance", "stiffness", "stable", "limb_order", "bending", "limbs"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["objective"]["name"], "nearest");
+  ASSERT_EQ(j["inputs"].size(), 6u);
+  // MODEL.md §5: q = R/2 (phi1 + phi2), psi = R/(2r) (phi1 - phi2), R = 0.015, r = 0.010.
+  for (int k = 0; k < 3; ++k) {
+    const double p1 = j["motor_angles"][k][0].template get<double>(), p2 = j["motor_angles"][k][1].template get<double>();
+    EXPECT_NEAR(0.015 / 2 * (p1 + p2), j["inputs"][2 * k].template get<double>(), 1e-12);
+    EXPECT_NEAR(0.015 / (2 * 0.010) * (p1 - p2), j["inputs"][2 * k + 1].template get<double>(), 1e-12);
+  }
+  // The equilibrium at those inputs is at the asked pose.
+  EXPECT_NEAR(j["pose"][0].template get<double>(), 0.01, 1e-8);
+  EXPECT_NEAR(j["pose"][1].template get<double>(), 0.24, 1e-8);
+  EXPECT_NEAR(j["pose"][2].template get<double>(), 0.05, 1e-8);
+}
+
+TEST(Cli, InverseUnreachablePoseExitsOne) {
+  const Outcome r = run("inverse --json --pose 0,0.3,0");
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NE(j["status"], "converged");
+  EXPECT_EQ(j["meets_request"], false);
+  EXPECT_TRUE(j["inputs"].is_null());
+}
+
+TEST(Cli, InverseBadInputIsRefusedNamingTheValue) {
+  expect_refused("inverse --pose 0.01,0.24", "--pose");
+  expect_refused("inverse --pose 0.01,0.24,nan", "'nan'");
+  expect_refused("inverse --pose 0,0.24,0 --objective fastest", "'fastest'");
+  expect_refused("inverse --pose 0,0.24,0 --objective target-stiffness", "--target-stiffness");
+  expect_refused("inverse --pose 0,0.24,0 --objective target-stiffness --target-stiffness 1,2,3,4,5,6,7,8,9",
+                 "symmetric");
+  expect_refused("inverse --pose 0,0.24,0 --objective target-stiffness --target-stiffness -1,0,0,0,1,0,0,0,1",
+                 "positive definite");
+  expect_refused("inverse --pose 0,0.24,0 --objective max-stiffness", "--direction");
+  expect_refused("inverse --pose 0,0.24,0 --objective max-stiffness --direction 0,0,0", "'0,0,0'");
+  expect_refused("inverse --pose 0,0.24,0 --start-inputs 0.5,0,0,0,0.04,0", "q1 = 0.5");
+  expect_refused("inverse --pose 0,0.24,0 --solver bogus", "'bogus'");
+}
+
 }  // namespace
