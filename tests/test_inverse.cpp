@@ -2,6 +2,7 @@
 // forward, give the asked pose; failures are reported as failures.
 #include <cmath>
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "ppcm/core/configuration.hpp"
@@ -78,6 +79,89 @@ TEST(Inverse, LimitsThatExcludeTheSolutionAreReported) {
   const InverseResult r = solve_inverse(m, Pose(0.02, 0.2, 0.3), Wrench::Zero(), nearest, {});
   EXPECT_FALSE(r.report.converged());
   EXPECT_NE(r.report.message.find("limits"), std::string::npos) << r.report.message;
+}
+
+// A known equilibrium whose stiffness serves as an attainable target.
+struct Known {
+  Model model = default_model();
+  Inputs u;
+  Pose pose;
+  Eigen::Matrix3d K;
+};
+Known known_equilibrium() {
+  Known k;
+  k.u << -0.09, 0.1, 0.05, -0.1, 0.02, 0.15;
+  const ForwardResult f = solve_forward(k.model, k.u, Wrench::Zero(), {});
+  EXPECT_TRUE(f.report.converged() && f.analysis.stiffness) << f.report.message;
+  k.pose = f.state.tail<3>();
+  k.K = *f.analysis.stiffness;
+  return k;
+}
+
+// |K_t^-1/2 K K_t^-1/2 - I|_F, through tr((K_t^-1 K - I)^2).
+double relative_stiffness_error(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target) {
+  const Eigen::Matrix3d D = target.inverse() * K - Eigen::Matrix3d::Identity();
+  return std::sqrt(std::max(0.0, (D * D).trace()));
+}
+
+TEST(Inverse, EveryObjectiveRoundTrips) {
+  const Known k = known_equilibrium();
+  const double l = characteristic_length(k.model);
+  std::vector<std::unique_ptr<InverseObjective>> objectives;
+  objectives.push_back(make_min_energy_objective());
+  objectives.push_back(make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l));
+  objectives.push_back(make_target_stiffness_objective(k.K));
+  for (const Pose& p : {k.pose, Pose(0.01, 0.24, 0.05)})
+    for (const auto& objective : objectives) {
+      const InverseResult r = solve_inverse(k.model, p, Wrench::Zero(), *objective, {});
+      if (objective->name() == "target-stiffness" && p != k.pose) continue;  // the target belongs to k.pose
+      ASSERT_TRUE(r.report.converged()) << objective->name() << " at " << p.transpose() << ": " << r.report.message;
+      EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << objective->name();
+      EXPECT_TRUE(r.equilibrium.analysis.stable) << objective->name();
+    }
+}
+
+TEST(Inverse, AKnownStiffnessIsRecovered) {
+  const Known k = known_equilibrium();
+  const auto objective = make_target_stiffness_objective(k.K);
+  const InverseResult r = solve_inverse(k.model, k.pose, Wrench::Zero(), *objective, {});
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  EXPECT_LT(r.objective_value, 1e-4);
+  ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
+  // K within 1 % in every direction, measured relative to the target.
+  EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, k.K), 0.01);
+}
+
+TEST(Inverse, TheSamePoseHoldsLateralStiffnessesTenTimesApart) {
+  // The reason the manipulator is redundant: same pose, no load, K_xx of
+  // the stiffest and the softest input sets found at least 10x apart.
+  const Model m = default_model();
+  const Pose pose(0.0, 0.23, 0.0);
+  const double l = characteristic_length(m);
+  const auto stiff = make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l);
+  Eigen::Matrix3d soft_target = Eigen::Vector3d(100, 20000, 20).asDiagonal();
+  const auto soft = make_target_stiffness_objective(soft_target);
+  const InverseResult a = solve_inverse(m, pose, Wrench::Zero(), *stiff, {});
+  const InverseResult b = solve_inverse(m, pose, Wrench::Zero(), *soft, {});
+  ASSERT_TRUE(a.report.converged()) << a.report.message;
+  // The soft target may be out of reach: its best point still counts, as long
+  // as it is a stable equilibrium at the pose.
+  ASSERT_TRUE(b.has_point && b.equilibrium.report.converged()) << b.report.message;
+  ASSERT_LT(b.pose_error.lpNorm<Eigen::Infinity>(), 1e-8);
+  ASSERT_TRUE(b.equilibrium.analysis.stable);
+  const double kxx_stiff = (*a.equilibrium.analysis.stiffness)(0, 0), kxx_soft = (*b.equilibrium.analysis.stiffness)(0, 0);
+  EXPECT_GT(kxx_stiff / kxx_soft, 10.0) << kxx_stiff << " vs " << kxx_soft;
+}
+
+TEST(Inverse, AnUnattainableTargetIsReportedWithItsBestPoint) {
+  const Known k = known_equilibrium();
+  const auto objective = make_target_stiffness_objective(1e6 * Eigen::Matrix3d::Identity());
+  const InverseResult r = solve_inverse(k.model, k.pose, Wrench::Zero(), *objective, {});
+  EXPECT_FALSE(r.report.converged());
+  EXPECT_EQ(r.report.status, SolveStatus::kInfeasible);
+  EXPECT_TRUE(r.has_point);
+  EXPECT_GT(r.objective_value, 1e-2);
+  EXPECT_NE(r.report.message.find("not attainable"), std::string::npos) << r.report.message;
 }
 
 }  // namespace

@@ -11,21 +11,18 @@
 
 #include <ceres/ceres.h>
 
+#include "ceres_common.hpp"
+
 namespace ppcm {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using ceres_detail::BlockSlices;
+using ceres_detail::kNumBlocks;
 
 // The named variable blocks of the forward layout (theta_1..3, F_1..3, pose)
-// as Ceres parameter blocks: offset and size of each in the state vector.
-constexpr int kNumBlocks = 7;
-struct BlockSlices {
-  std::array<int, kNumBlocks> offset{};
-  std::array<int, kNumBlocks> size{};
-};
-
+// as Ceres parameter blocks.
 BlockSlices forward_blocks(const ForwardLayout& L) {
   BlockSlices b;
   for (int j = 0; j < kNumLimbs; ++j) {
@@ -55,8 +52,7 @@ class ForwardBlocksEvaluator {
   int size() const { return problem_.layout().size(); }
 
   bool evaluate(double const* const* parameters, double* residuals, Eigen::MatrixXd* jacobian) const {
-    for (int b = 0; b < kNumBlocks; ++b)
-      x_.segment(blocks_.offset[b], blocks_.size[b]) = Eigen::Map<const Eigen::VectorXd>(parameters[b], blocks_.size[b]);
+    ceres_detail::gather_blocks(blocks_, parameters, &x_);
     if (!problem_.evaluate(x_, &r_, jacobian, data_)) return false;
     Eigen::Map<Eigen::VectorXd>(residuals, size()) = r_;
     return true;
@@ -83,11 +79,7 @@ class AnalyticForwardCost final : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     if (!evaluator_.evaluate(parameters, residuals, jacobians ? &J_ : nullptr)) return false;
-    if (!jacobians) return true;
-    const BlockSlices& s = evaluator_.blocks();
-    for (int b = 0; b < kNumBlocks; ++b)
-      if (jacobians[b])
-        Eigen::Map<RowMajorMatrix>(jacobians[b], J_.rows(), s.size[b]) = J_.middleCols(s.offset[b], s.size[b]);
+    if (jacobians) ceres_detail::scatter_jacobian(evaluator_.blocks(), J_, 1.0, jacobians);
     return true;
   }
 
@@ -102,44 +94,6 @@ struct ForwardResidualFunctor {
   bool operator()(double const* const* parameters, double* residuals) const {
     return evaluator.evaluate(parameters, residuals, nullptr);
   }
-};
-
-// Stops the minimiser on the criterion every backend is judged by,
-// |r|_inf <= tolerance on the forward residual, which Ceres' own tests
-// (relative cost, gradient and step sizes) do not express. Needs
-// update_state_every_iteration, so that *x holds the current iterate here.
-// It also writes the history: residual_inf is the exact forward |r|_inf at
-// the iterate after each iteration, step_inf the inf-norm of the accepted
-// change (0 for a rejected trust-region step), step_fraction 1 for an
-// accepted step and 0 for a rejected one.
-class ForwardResidualCriterion final : public ceres::IterationCallback {
- public:
-  ForwardResidualCriterion(const ForwardEquilibrium& problem, const Eigen::VectorXd& x, double tolerance,
-                           std::vector<IterationRecord>* history)
-      : problem_(problem), x_(x), tolerance_(tolerance), history_(history), data_(problem.make_data()),
-        r_(x.size()), x_previous_(x) {}
-
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    double step_inf = 0.0;
-    if (s.iteration == 0 || s.step_is_successful) {
-      residual_inf_ = problem_.evaluate(x_, &r_, nullptr, data_) ? r_.lpNorm<Eigen::Infinity>()
-                                                                 : std::numeric_limits<double>::infinity();
-      step_inf = (x_ - x_previous_).lpNorm<Eigen::Infinity>();
-      x_previous_ = x_;
-    }
-    if (s.iteration > 0)
-      history_->push_back({s.iteration, residual_inf_, step_inf, s.step_is_successful ? 1.0 : 0.0, false});
-    return residual_inf_ <= tolerance_ ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  const ForwardEquilibrium& problem_;
-  const Eigen::VectorXd& x_;
-  double tolerance_;
-  std::vector<IterationRecord>* history_;
-  ForwardData data_;
-  Eigen::VectorXd r_, x_previous_;
-  double residual_inf_ = std::numeric_limits<double>::infinity();
 };
 
 class CeresForwardBackend final : public ForwardBackend {
@@ -184,54 +138,33 @@ class CeresForwardBackend final : public ForwardBackend {
     } else {
       cost = new AnalyticForwardCost(problem, blocks);
     }
-    std::vector<double*> parameter_blocks(kNumBlocks);
-    for (int b = 0; b < kNumBlocks; ++b) parameter_blocks[b] = x->data() + blocks.offset[b];
-    least_squares.AddResidualBlock(cost, nullptr, parameter_blocks);
+    least_squares.AddResidualBlock(cost, nullptr, ceres_detail::block_pointers(blocks, x));
 
+    // Stops on the criterion every backend is judged by, |r|_inf <= tolerance
+    // on the forward residual, checked after every iteration.
     rep.history.reserve(options_.max_iterations);
-    ForwardResidualCriterion criterion(problem, *x, tolerance, &rep.history);
-    ceres::Solver::Options o;
-    // Dense QR: the Jacobian is dense (eq. 8) and Debian's Ceres would pick a
-    // sparse solver by default.
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.minimizer_type = ceres::TRUST_REGION;
-    o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    o.max_num_iterations = options_.max_iterations;
-    // Start nearly undamped (mu = 1/radius on the Jacobi-scaled columns): the
-    // default radius 1e4 damps the ill-conditioned directions (axial forces
-    // near straight strips, MODEL.md §7; the stiff axial joints) so much that
-    // convergence turns linear, e.g. 48 instead of 12 iterations from the arc
-    // guess at n = 20, and continuation from the straight configuration stalls.
-    // The first step is then Newton's; rejected steps shrink the radius fast.
-    o.initial_trust_region_radius = 1e14;
-    // Ceres' own tests, set far below what the forward criterion needs, so
-    // that Ceres stops by itself only at a stationary point of |r|^2 that is
-    // no root (no equilibrium near the start); the criterion callback stops
-    // it at an equilibrium.
-    o.function_tolerance = 1e-14;
-    o.gradient_tolerance = 1e-20;
-    o.parameter_tolerance = 1e-15;
-    o.update_state_every_iteration = true;
+    ForwardData data = problem.make_data();
+    Eigen::VectorXd r(problem.layout().size());
+    ceres_detail::ResidualHistory criterion(
+        *x,
+        [&] {
+          return problem.evaluate(*x, &r, nullptr, data) ? r.lpNorm<Eigen::Infinity>()
+                                                         : std::numeric_limits<double>::infinity();
+        },
+        [tolerance](const ceres::IterationSummary&, double residual_inf) { return residual_inf <= tolerance; },
+        &rep.history);
+    ceres::Solver::Options o = ceres_detail::levenberg_marquardt_options(options_.max_iterations);
     o.callbacks.push_back(&criterion);
-    o.minimizer_progress_to_stdout = false;
-    o.logging_type = ceres::SILENT;
-    o.num_threads = 1;
     std::string invalid;
     if (!o.IsValid(&invalid)) return finish(SolveStatus::kInvalidOptions, "ceres refused its options: " + invalid);
 
     ceres::Solver::Summary summary;
     ceres::Solve(o, &least_squares, &summary);
-    // Ceres counts rejected trust-region steps as iterations too (Newton's
-    // line search does not); iteration 0 is the start.
-    rep.iterations = summary.iterations.empty() ? 0 : summary.iterations.back().iteration;
+    rep.iterations = ceres_detail::iterations_of(summary);
 
     // The verdict is the forward residual at the result, not Ceres' word alone.
-    {
-      ForwardData data = problem.make_data();
-      Eigen::VectorXd r;
-      rep.residual_inf = problem.evaluate(*x, &r, nullptr, data) ? r.lpNorm<Eigen::Infinity>()
-                                                                 : std::numeric_limits<double>::infinity();
-    }
+    rep.residual_inf = problem.evaluate(*x, &r, nullptr, data) ? r.lpNorm<Eigen::Infinity>()
+                                                               : std::numeric_limits<double>::infinity();
     std::ostringstream os;
     os << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
     if (summary.IsSolutionUsable() && rep.residual_inf <= tolerance)
