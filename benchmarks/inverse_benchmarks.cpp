@@ -7,9 +7,11 @@
 //   inverse/<objective>/<backend>/n
 //                              a whole ppcm::solve_inverse from the home
 //                              inputs (cold start: tracking, optimisation,
-//                              round trip).
+//                              round trip) at the pose of a known
+//                              equilibrium, whose K is the stiffness target.
 // Counters: converged (0/1), iterations, objective value.
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include <benchmark/benchmark.h>
@@ -56,26 +58,34 @@ void track(benchmark::State& state) {
 }
 BENCHMARK(track)->Name("inverse/track/newton")->Arg(10)->Arg(20)->Arg(40)->Unit(benchmark::kMicrosecond);
 
+// The pose of a known equilibrium, whose stiffness is then an attainable target.
+struct Known {
+  Pose pose;
+  Eigen::Matrix3d K;
+};
+std::optional<Known> known_equilibrium(const Model& m) {
+  Inputs u;
+  u << -0.09, 0.1, 0.05, -0.1, 0.02, 0.15;
+  const ForwardResult f = solve_forward(m, u, Wrench::Zero(), {});
+  if (!f.report.converged() || !f.analysis.stiffness) return std::nullopt;
+  return Known{f.state.tail<3>(), *f.analysis.stiffness};
+}
+
 void cold(benchmark::State& state, const std::string& objective_name, const std::string& backend) {
   Model m = default_model();
   m.discretization.segments = static_cast<int>(state.range(0));
   const double l = characteristic_length(m);
-  const Pose pose(0.01, 0.235, 0.05);
+  const std::optional<Known> known = known_equilibrium(m);
+  if (!known) {
+    state.SkipWithError("no known equilibrium");
+    return;
+  }
+  const Pose pose = known->pose;
   std::unique_ptr<InverseObjective> objective;
   if (objective_name == "nearest") objective = make_nearest_objective(straight_configuration(m).inputs, l);
   if (objective_name == "min-energy") objective = make_min_energy_objective();
   if (objective_name == "max-stiffness") objective = make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l);
-  if (objective_name == "target-stiffness") {
-    // The stiffness of a known equilibrium near the pose: attainable.
-    Inputs u;
-    u << -0.09, 0.1, 0.05, -0.1, 0.02, 0.15;
-    const ForwardResult f = solve_forward(m, u, Wrench::Zero(), {});
-    if (!f.report.converged() || !f.analysis.stiffness) {
-      state.SkipWithError("no target equilibrium");
-      return;
-    }
-    objective = make_target_stiffness_objective(*f.analysis.stiffness);
-  }
+  if (objective_name == "target-stiffness") objective = make_target_stiffness_objective(known->K);
   InverseSolveOptions opt;
   opt.solver = backend;
   InverseResult r;

@@ -1,6 +1,6 @@
 # Debian's Ipopt 3.11 ships no CMake package: pkg-config (its flags include -DHAVE_CSTDDEF).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-add_library(ppcm_solver_ipopt ipopt_backend.cpp)
+add_library(ppcm_solver_ipopt ipopt_backend.cpp ipopt_inverse.cpp)
 target_include_directories(ppcm_solver_ipopt PUBLIC ${PROJECT_SOURCE_DIR}/solvers/include)
-target_link_libraries(ppcm_solver_ipopt PUBLIC ppcm::problems PRIVATE PkgConfig::IPOPT)
+target_link_libraries(ppcm_solver_ipopt PUBLIC ppcm_solver_report PRIVATE PkgConfig::IPOPT)
