@@ -68,3 +68,18 @@ gtest_discover_tests(ppcm_ceres_tests DISCOVERY_TIMEOUT 60)
 add_executable(ppcm_nlopt_inverse_tests test_nlopt_inverse.cpp)
 target_link_libraries(ppcm_nlopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_nlopt_inverse_tests DISCOVERY_TIMEOUT 60)
+
+# The Ceres inverse backend (penalty form), through its own factory, against
+# the `newton` inverse backend and round trips.
+add_executable(ppcm_ceres_inverse_tests test_ceres_inverse.cpp)
+target_include_directories(ppcm_ceres_inverse_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/ceres)
+target_link_libraries(ppcm_ceres_inverse_tests PRIVATE ppcm::solvers ppcm_solver_ceres GTest::gtest_main)
+gtest_discover_tests(ppcm_ceres_inverse_tests DISCOVERY_TIMEOUT 60)
+
+# The Ipopt inverse backend, through its own factory, against the `newton`
+# inverse backend, the equilibrium analysis and forward round trips. MUMPS is
+# not thread-safe: the solves run one after another on the test's thread.
+add_executable(ppcm_ipopt_inverse_tests test_ipopt_inverse.cpp)
+target_include_directories(ppcm_ipopt_inverse_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/ipopt)
+target_link_libraries(ppcm_ipopt_inverse_tests PRIVATE ppcm::solvers ppcm_solver_ipopt GTest::gtest_main)
+gtest_discover_tests(ppcm_ipopt_inverse_tests DISCOVERY_TIMEOUT 60)

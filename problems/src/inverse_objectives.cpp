@@ -49,6 +49,17 @@ class MinEnergyObjective final : public InverseObjective {
 
 Eigen::Matrix3d stiffness_scaling(double length) { return Eigen::Vector3d(1, 1, 1 / length).asDiagonal(); }
 
+// The compliance at y, refused where it is not positive definite: there the
+// equilibrium is unstable (or C is singular) and a stiffness objective would
+// lead the optimiser off into unstable states, where the compliance goes
+// negative and keeps "improving".
+bool positive_compliance(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C) {
+  if (!compliance_sensitivity(p, y, C, nullptr, nullptr)) return false;
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (*C + C->transpose()), Eigen::EigenvaluesOnly)
+             .eigenvalues()
+             .minCoeff() > 0;
+}
+
 class TargetStiffnessObjective final : public InverseObjective {
  public:
   explicit TargetStiffnessObjective(const Eigen::Matrix3d& target) {
@@ -59,7 +70,7 @@ class TargetStiffnessObjective final : public InverseObjective {
   bool uses_stiffness() const override { return true; }
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
     Eigen::Matrix3d C;
-    if (!compliance_sensitivity(p, y, &C, nullptr, nullptr)) return false;
+    if (!positive_compliance(p, y, &C)) return false;
     Eigen::FullPivLU<Eigen::Matrix3d> lu(C);
     if (!lu.isInvertible()) return false;
     const Eigen::Matrix3d K = lu.inverse();
@@ -90,7 +101,8 @@ class MaxStiffnessObjective final : public InverseObjective {
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
     Eigen::Matrix3d C;
     const Eigen::Matrix3d G = e_ * e_.transpose();
-    if (!compliance_sensitivity(p, y, &C, g ? &G : nullptr, g)) return false;
+    if (!positive_compliance(p, y, &C)) return false;
+    if (g && !compliance_sensitivity(p, y, &C, &G, g)) return false;
     *v = e_.dot(C * e_);
     return true;
   }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <mutex>
 #include <sstream>
 
 #include <Eigen/SVD>
@@ -12,6 +11,7 @@
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
+#include "ipopt_common.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 
@@ -209,46 +209,6 @@ class EnergyTnlp final : public Ipopt::TNLP {
   Multipliers solution_lambda_ = Multipliers::Zero();
 };
 
-const char* ipopt_status_name(Ipopt::ApplicationReturnStatus s) {
-  switch (s) {
-    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
-    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
-    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
-    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed: return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
-    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
-    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
-    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
-    case Ipopt::Invalid_Option: return "Invalid_Option";
-    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
-    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
-    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
-    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
-    case Ipopt::Internal_Error: return "Internal_Error";
-  }
-  return "unknown status";
-}
-
-// How an unsuccessful Ipopt run ends in ppcm's terms.
-SolveStatus failure_status(Ipopt::ApplicationReturnStatus s) {
-  switch (s) {
-    case Ipopt::Maximum_Iterations_Exceeded:
-    case Ipopt::Maximum_CpuTime_Exceeded: return SolveStatus::kIterationLimit;
-    case Ipopt::Infeasible_Problem_Detected: return SolveStatus::kInfeasible;
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-    case Ipopt::Diverging_Iterates:
-    case Ipopt::Feasible_Point_Found:
-    case Ipopt::User_Requested_Stop: return SolveStatus::kNoProgress;
-    case Ipopt::Invalid_Option: return SolveStatus::kInvalidOptions;
-    default: return SolveStatus::kNumericalFailure;  // restoration / step / degrees of freedom / numbers / errors
-  }
-}
-
 // Where the closure Jacobian A counts as singular: singular values below
 // this fraction of the largest. Parallel straight strips (MODEL.md §7) give
 // 1e-9 and below; the bent configurations of the tests, 1e-2.
@@ -332,8 +292,8 @@ class IpoptBackend final : public ForwardBackend {
     Run run = optimize(energy, energy_variables(problem, *x), tip_multipliers(problem, *x), 0.0,
                        options_.max_iterations, &rep);
     if (!run.tnlp->has_solution()) {
-      os << "Ipopt ended with " << ipopt_status_name(run.status) << " before returning an iterate";
-      return finish(failure_status(run.status), os.str());
+      os << "Ipopt ended with " << ipopt_detail::status_name(run.status) << " before returning an iterate";
+      return finish(ipopt_detail::failure_status(run.status), os.str());
     }
     rep.residual_inf = forward_residual(problem, *run.tnlp, x);
 
@@ -355,7 +315,8 @@ class IpoptBackend final : public ForwardBackend {
       }
     }
     if (!std::isfinite(rep.residual_inf)) {
-      os << "Ipopt ended with " << ipopt_status_name(run.status) << " at a state whose residual cannot be evaluated";
+      os << "Ipopt ended with " << ipopt_detail::status_name(run.status)
+         << " at a state whose residual cannot be evaluated";
       return finish(SolveStatus::kNumericalFailure, os.str());
     }
     if (run.succeeded() && rep.residual_inf <= options_.residual_tolerance) {
@@ -364,14 +325,14 @@ class IpoptBackend final : public ForwardBackend {
       return finish(SolveStatus::kConverged, os.str());
     }
     if (run.succeeded()) {
-      os << "Ipopt reported " << ipopt_status_name(run.status) << " after " << rep.iterations
+      os << "Ipopt reported " << ipopt_detail::status_name(run.status) << " after " << rep.iterations
          << " iterations, but the forward residual |r|_inf = " << rep.residual_inf << " is above the tolerance "
          << options_.residual_tolerance;
       return finish(SolveStatus::kNoProgress, os.str());
     }
-    os << "Ipopt ended with " << ipopt_status_name(run.status) << " after " << rep.iterations
+    os << "Ipopt ended with " << ipopt_detail::status_name(run.status) << " after " << rep.iterations
        << " iterations, |r|_inf = " << rep.residual_inf;
-    return finish(failure_status(run.status), os.str());
+    return finish(ipopt_detail::failure_status(run.status), os.str());
   }
 
  private:
@@ -379,7 +340,7 @@ class IpoptBackend final : public ForwardBackend {
     Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
     Ipopt::SmartPtr<EnergyTnlp> tnlp;
     // Solved_To_Acceptable_Level counts: the forward residual decides.
-    bool succeeded() const { return status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level; }
+    bool succeeded() const { return ipopt_detail::succeeded(status); }
   };
 
   // One Ipopt run from (x0, lambda0); delta_c > 0 keeps that constraint
@@ -392,12 +353,7 @@ class IpoptBackend final : public ForwardBackend {
     if (delta_c > 0) o.SetNumericValue("jacobian_regularization_value", delta_c);
     Run run;
     run.tnlp = new EnergyTnlp(energy, x0, lambda0, max_iterations);
-    {
-      // Debian's MUMPS keeps global state: one Ipopt solve at a time in the process.
-      static std::mutex ipopt_mutex;
-      std::lock_guard<std::mutex> lock(ipopt_mutex);
-      run.status = app_->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(run.tnlp)));
-    }
+    run.status = ipopt_detail::optimize_serialised(*app_, Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(run.tnlp)));
     const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
     const int done = rep->iterations;
     for (IterationRecord rec : run.tnlp->history()) {
@@ -422,11 +378,11 @@ class IpoptBackend final : public ForwardBackend {
   // solve (continuation calls solve many times).
   bool initialize() {
     if (Ipopt::IsValid(app_)) return true;
-    app_ = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+    app_ = ipopt_detail::new_silent_application();
+    if (!Ipopt::IsValid(app_)) return false;
     Ipopt::OptionsList& o = *app_->Options();
-    bool ok = o.SetIntegerValue("print_level", 0) && o.SetStringValue("sb", "yes") &&
-              // The internal NLP is then ours, so inf_pr / inf_du are in ppcm's units.
-              o.SetStringValue("nlp_scaling_method", "none") &&
+    // The internal NLP is then ours, so inf_pr / inf_du are in ppcm's units.
+    bool ok = o.SetStringValue("nlp_scaling_method", "none") &&
               // The forward residual's rows are the KKT conditions up to a change
               // of moment point (at most a lever of ~|o| ~ 0.3 m on the moment
               // row), so a tenth of the tolerance on each leaves room for it.
@@ -438,9 +394,7 @@ class IpoptBackend final : public ForwardBackend {
               o.SetStringValue("warm_start_init_point", "yes") &&
               // delta_c = jacobian_regularization_value, fixed (see solve).
               o.SetNumericValue("jacobian_regularization_exponent", 0.0);
-    // An empty stream: no ipopt.opt is read from the working directory.
-    std::istringstream no_option_file;
-    ok = ok && app_->Initialize(no_option_file) == Ipopt::Solve_Succeeded;
+    ok = ok && ipopt_detail::initialize_without_option_file(*app_);
     if (!ok) app_ = nullptr;
     return ok;
   }

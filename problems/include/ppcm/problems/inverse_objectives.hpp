@@ -20,7 +20,8 @@ class InverseObjective {
   virtual ~InverseObjective() = default;
   virtual std::string name() const = 0;
   // f(y) and, if gradient is not null, df/dy. False where f cannot be
-  // evaluated (a stiffness objective at a singular configuration).
+  // evaluated: a stiffness objective where the compliance is singular or not
+  // positive definite (straight strips, an unstable equilibrium).
   virtual bool evaluate(const InverseEquilibrium& problem, const Eigen::VectorXd& y, double* value,
                         Eigen::VectorXd* gradient) const = 0;
   // Whether f involves the Cartesian stiffness (needs a regular equilibrium).
