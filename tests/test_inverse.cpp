@@ -20,9 +20,12 @@ TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
   const Model m = default_model();
   const Inputs home = straight_configuration(m).inputs;
   NearestObjective nearest(home, characteristic_length(m));
+  for (const std::string solver : {"newton", "ipopt"})
   for (const Pose& p : kPoses) {
-    const InverseResult r = solve_inverse(m, p, Wrench::Zero(), nearest, {});
-    ASSERT_TRUE(r.report.converged()) << p.transpose() << ": " << r.report.message;
+    InverseSolveOptions o;
+    o.solver = solver;
+    const InverseResult r = solve_inverse(m, p, Wrench::Zero(), nearest, o);
+    ASSERT_TRUE(r.report.converged()) << solver << " at " << p.transpose() << ": " << r.report.message;
     // Forward at the inputs found, from continuation (not from the inverse
     // state): the same pose to the forward tolerance (residual 1e-10 times
     // |J^-1| ~ 1e2 gives 1e-8).
@@ -53,6 +56,7 @@ TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
   ASSERT_TRUE(f.report.converged());
   NearestObjective nearest(u, characteristic_length(m));
   InverseSolveOptions o;
+  o.solver = "newton";
   o.start_inputs = u + 0.1 * (Inputs() << 0.01, -0.05, -0.005, 0.03, 0.008, -0.04).finished();
   const InverseResult r = solve_inverse(m, f.state.tail<3>(), Wrench(0.3, -0.5, 0.01), nearest, o);
   ASSERT_TRUE(r.report.converged()) << r.report.message;

@@ -70,7 +70,9 @@ bool within_limits(const Model& m, const Inputs& u, std::string* why) {
 InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& load,
                             const InverseObjective& objective, const InverseSolveOptions& opt) {
   const auto t0 = Clock::now();
-  const std::string solver = !opt.solver.empty() ? opt.solver : objective.name() == "nearest" ? "newton" : "ipopt";
+  // Ipopt by default: the most robust here (loaded poses, every objective).
+  // `newton` is the fast one for tracking a path with `nearest`.
+  const std::string solver = !opt.solver.empty() ? opt.solver : "ipopt";
   auto backend = make_inverse_backend(solver, opt.backend);
   if (!backend->supports(objective))
     throw std::invalid_argument("solver '" + solver + "' does not support the objective '" + objective.name() + "'");

@@ -14,7 +14,7 @@
 namespace ppcm {
 
 struct InverseSolveOptions {
-  std::string solver;                 // empty: `newton` for nearest, `ipopt` otherwise
+  std::string solver;                 // empty: `ipopt` (`newton` is the fast choice for tracking with nearest)
   InverseBackendOptions backend;
   std::optional<Inputs> start_inputs; // default: the straight configuration's inputs
   double pose_tolerance = 1e-8;       // round trip: |achieved - asked|_inf [m, rad]
