@@ -62,6 +62,10 @@ def main():
         print(f"{'pose error [m, rad]':28}" + "".join(
             f"{max(abs(e) for e in results[n]['pose_error']):16.2g}" if results[n].get("pose_error") else f"{'-':>16}"
             for n in names))
+    if not a.json:
+        for n, r in results.items():
+            if r["status"] != "converged" and n in usable:
+                print(f"{n}: the request itself is not met ({r['message']}); the closest stable input set is shown")
     if len(usable) < 3:
         print("a set has no stiffness (see status)", file=sys.stderr)
         return 1
