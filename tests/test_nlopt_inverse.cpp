@@ -1,93 +1,349 @@
-#include <chrono>
-#include <cstdio>
-#include <sstream>
-#include <cstdlib>
+// The NLopt inverse backends (`nlopt`: SLSQP over all inverse unknowns;
+// `nlopt-global`: multistart over the redundancy) on the default model
+// (n = 20): the round trip of what they return, agreement of `nearest` with
+// the Gauss-Newton `newton` backend, optimality along the solution set
+// checked from outside the backend, the input limits as active bounds,
+// attainable target stiffnesses found again, and failures reported as
+// failures.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/inverse_equilibrium.hpp"
+#include "ppcm/problems/inverse_objectives.hpp"
+#include "ppcm/solvers/forward_backend.hpp"
+#include "ppcm/solvers/inverse_backend.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
 
 namespace ppcm {
 namespace {
 
-TEST(Explore, Objectives) {
-  Model m = default_model();
-  if (const char* e = std::getenv("PPCM_N")) m.discretization.segments = std::atoi(e);
-  const Inputs home = straight_configuration(m).inputs;
-  const double l = characteristic_length(m);
-  NearestObjective nearest(home, l);
-  auto energy = make_min_energy_objective();
-  for (const Pose& p : {Pose(0.01, 0.24, 0.05), Pose(-0.02, 0.235, -0.1), Pose(0.03, 0.22, 0.2)}) {
-    if (std::getenv("PPCM_POSE1") && p(0) != 0.01) continue;
-    for (const InverseObjective* obj : std::vector<const InverseObjective*>{&nearest, energy.get()}) {
-      for (const char* solver : {"newton", "nlopt", "nlopt-global"}) {
-        if (std::string(solver) == "newton" && obj != &nearest) continue;
-        if (std::getenv("PPCM_GLOBAL_ONLY") && std::string(solver) != "nlopt-global") continue;
-        InverseSolveOptions o;
-        o.solver = solver;
-        const InverseResult r = solve_inverse(m, p, Wrench::Zero(), *obj, o);
-        std::printf("%s %s pose %g %g %g: %s f=%.15g it=%d t=%.4f  %s\n", obj->name().c_str(), solver, p(0), p(1), p(2),
-                    to_string(r.report.status), r.objective_value, r.report.iterations, r.report.time_s,
-                    r.report.message.c_str());
-      }
+const std::vector<Pose> kPoses = {Pose(0.01, 0.24, 0.05), Pose(-0.02, 0.235, -0.1), Pose(0.03, 0.22, 0.2)};
+
+double residual_inf(const InverseEquilibrium& problem, const Eigen::VectorXd& y) {
+  Eigen::VectorXd r;
+  ForwardData data = problem.make_data();
+  EXPECT_TRUE(problem.evaluate(y, &r, nullptr, data));
+  return r.lpNorm<Eigen::Infinity>();
+}
+
+double value_of(const InverseObjective& objective, const InverseEquilibrium& problem, const Eigen::VectorXd& y) {
+  double f = 0.0;
+  EXPECT_TRUE(objective.evaluate(problem, y, &f, nullptr));
+  return f;
+}
+
+// The feasible point solve_inverse starts its backend from: pose tracking
+// from the straight configuration (Gauss-Newton, stopped when feasible).
+Eigen::VectorXd tracked_start(const Model& m, const Pose& pose, const Wrench& load) {
+  InverseSolveOptions o;
+  o.solver = "newton";
+  o.backend.stop_when_feasible = true;
+  const InverseResult r =
+      solve_inverse(m, pose, load, NearestObjective(straight_configuration(m).inputs, characteristic_length(m)), o);
+  EXPECT_TRUE(r.report.converged()) << r.report.message;
+  return r.y;
+}
+
+// The inputs of y, solved forward with `newton` from the state in y, reach
+// the pose: the forward residual's tolerance 1e-10 times |J^-1| ~ 1e2 leaves
+// 1e-8 in the pose.
+void expect_round_trip(const InverseEquilibrium& problem, const Eigen::VectorXd& y) {
+  ForwardEquilibrium forward = problem.forward_at(problem.inputs_of(y));
+  Eigen::VectorXd x = problem.forward_state_of(y);
+  const SolveReport rep = make_forward_backend("newton")->solve(forward, &x);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  EXPECT_LT((x.tail<3>() - problem.pose()).lpNorm<Eigen::Infinity>(), 1e-8);
+}
+
+// Optimality seen from outside the backend: feasible neighbours of y on the
+// solution set (the `newton` backend walking from y towards inputs moved by
+// 1e-3 rad or 1e-3 l in each input, both signs) have no lower objective.
+// Over such a step the objective grows by ~lambda/2 (1e-3)^2 >= ~1e-9 (the
+// reduced curvature lambda is 1e-2..1 here), the restoration's round-off
+// moves it by ~1e-14: a decrease beyond 1e-12 would be a direction of
+// descent the backend missed.
+void expect_no_feasible_descent(const InverseEquilibrium& problem, const InverseObjective& objective,
+                                const Eigen::VectorXd& y) {
+  const double f = value_of(objective, problem, y);
+  const double l = characteristic_length(problem.model());
+  InverseBackendOptions walk;
+  walk.max_iterations = 50;
+  auto newton = make_inverse_backend("newton", walk);
+  Eigen::VectorXd lower, upper;
+  problem.bounds(&lower, &upper);
+  for (int i = 0; i < 6; ++i) {
+    for (double sign : {-1.0, 1.0}) {
+      Inputs target = y.head<6>();
+      target(i) += sign * 1e-3 * (i % 2 == 0 ? l : 1.0);
+      Eigen::VectorXd neighbour = y;
+      newton->solve(problem, NearestObjective(target, l), &neighbour);
+      if (!(residual_inf(problem, neighbour) <= 1e-9)) continue;
+      if ((neighbour.head<6>().array() < lower.head<6>().array()).any() ||
+          (neighbour.head<6>().array() > upper.head<6>().array()).any())
+        continue;  // outside the limits: not a competitor
+      EXPECT_GE(value_of(objective, problem, neighbour), f - 1e-12)
+          << objective.name() << ": input " << i << (sign > 0 ? " +" : " -");
     }
   }
 }
 
-TEST(Explore, Stiffness) {
+TEST(NloptInverse, NearestAgreesWithNewtonAndRoundTrips) {
+  const Model m = default_model();
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  for (const Pose& pose : kPoses) {
+    SCOPED_TRACE(testing::Message() << "pose " << pose.transpose());
+    InverseSolveOptions o;
+    o.solver = "nlopt";
+    const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), nearest, o);
+    ASSERT_TRUE(r.report.converged()) << r.report.message;
+    o.solver = "newton";
+    const InverseResult reference = solve_inverse(m, pose, Wrench::Zero(), nearest, o);
+    ASSERT_TRUE(reference.report.converged()) << reference.report.message;
+    // Both from the same tracked point to a KKT point of the same local
+    // minimum, where f - f* ~ lambda/2 |du|_W^2 with a reduced curvature
+    // lambda ~ 1 in this metric: newton stops at tangent steps <= 1e-7,
+    // SLSQP at a projected gradient <= 1e-5 |g| with |g| <= 0.6, so f
+    // agrees to ~2e-11 and the inputs to ~6e-6 (measured: 4e-15, 7e-11).
+    EXPECT_NEAR(r.objective_value, reference.objective_value, 1e-10);
+    EXPECT_LT((r.inputs - reference.inputs).cwiseProduct(nearest.weights().cwiseSqrt()).lpNorm<Eigen::Infinity>(),
+              1e-5);
+    const InverseEquilibrium problem(m, pose, Wrench::Zero());
+    EXPECT_LE(residual_inf(problem, r.y), 1e-9);
+    expect_round_trip(problem, r.y);
+    EXPECT_NO_THROW(check_inputs(m, r.inputs));
+  }
+}
+
+TEST(NloptInverse, MinEnergyLowersTheEnergyOfTheFeasibleStartAndIsLocallyOptimal) {
+  const Model m = default_model();
+  const auto energy = make_min_energy_objective();
+  auto backend = make_inverse_backend("nlopt");
+  for (const Pose& pose : kPoses) {
+    SCOPED_TRACE(testing::Message() << "pose " << pose.transpose());
+    const InverseEquilibrium problem(m, pose, Wrench::Zero());
+    const Eigen::VectorXd start = tracked_start(m, pose, Wrench::Zero());
+    ASSERT_LE(residual_inf(problem, start), 1e-9);
+    Eigen::VectorXd y = start;
+    const SolveReport rep = backend->solve(problem, *energy, &y);
+    ASSERT_TRUE(rep.converged()) << rep.message;
+    EXPECT_EQ(rep.solver, "nlopt");
+    EXPECT_GT(rep.iterations, 0);
+    EXPECT_EQ(rep.history.size(), static_cast<size_t>(rep.iterations));
+    EXPECT_LE(residual_inf(problem, y), 1e-9);
+    EXPECT_LE(rep.residual_inf, 1e-9);
+    EXPECT_LT(value_of(*energy, problem, y), value_of(*energy, problem, start));
+    expect_round_trip(problem, y);
+    expect_no_feasible_descent(problem, *energy, y);
+    // The same through solve_inverse (its checks: limits, round trip, stability).
+    InverseSolveOptions o;
+    o.solver = "nlopt";
+    const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), *energy, o);
+    ASSERT_TRUE(r.report.converged()) << r.report.message;
+    EXPECT_NEAR(r.objective_value, value_of(*energy, problem, y), 1e-12);
+  }
+}
+
+TEST(NloptInverse, NearestUnderALoadAgreesWithNewtonAndIsLocallyOptimal) {
+  // Under a load the two backends can end in different local minima (at
+  // load (0.1, -0.2, 0) and pose (0.01, 0.24, 0.05): nlopt 0.0756, newton
+  // 0.0836; SLSQP leaves the solution set on its way, the feasible-path
+  // newton does not). Here they share one, to the same precision as above.
+  const Model m = default_model();
+  const Wrench load(-0.2, -0.5, 0.0);
+  const Pose pose(-0.02, 0.235, -0.1);
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const InverseEquilibrium problem(m, pose, load);
+  const Eigen::VectorXd start = tracked_start(m, pose, load);
+  Eigen::VectorXd y = start, reference = start;
+  const SolveReport rep = make_inverse_backend("nlopt")->solve(problem, nearest, &y);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  ASSERT_TRUE(make_inverse_backend("newton")->solve(problem, nearest, &reference).converged());
+  const double f_reference = value_of(nearest, problem, reference);  // 0.0978
+  EXPECT_NEAR(value_of(nearest, problem, y), f_reference, 1e-10);
+  expect_round_trip(problem, y);
+  expect_no_feasible_descent(problem, nearest, y);
+}
+
+TEST(NloptInverse, InputLimitsAreActiveBounds) {
+  // Revolute limits of +-0.03 rad exclude the unconstrained `nearest`
+  // optimum at this pose (its |psi| reaches 0.05): SLSQP must end on the
+  // limit, converged by the bound-aware optimality test, and cost more than
+  // the unconstrained optimum.
   Model m = default_model();
-  if (const char* e = std::getenv("PPCM_N")) m.discretization.segments = std::atoi(e);
-  const double l = characteristic_length(m);
+  const Pose pose(0.03, 0.22, 0.2);
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  InverseSolveOptions o;
+  o.solver = "newton";
+  const InverseResult unbounded = solve_inverse(m, pose, Wrench::Zero(), nearest, o);
+  ASSERT_TRUE(unbounded.report.converged()) << unbounded.report.message;
+  const double psi_max = std::max({std::abs(unbounded.inputs(1)), std::abs(unbounded.inputs(3)), std::abs(unbounded.inputs(5))});
+  ASSERT_GT(psi_max, 0.045);
+
+  m.revolute_limits = {-0.03, 0.03};
+  const InverseEquilibrium problem(m, pose, Wrench::Zero());
+  Eigen::VectorXd y = problem.pack(unbounded.inputs, problem.forward_state_of(unbounded.y));  // outside the new limits
+  const SolveReport rep = make_inverse_backend("nlopt")->solve(problem, nearest, &y);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  EXPECT_NE(rep.message.find("at a limit"), std::string::npos) << rep.message;
+  EXPECT_NO_THROW(check_inputs(m, y.head<6>()));
+  int at_limit = 0;
+  for (int j = 0; j < 3; ++j) at_limit += std::abs(std::abs(y(2 * j + 1)) - 0.03) < 1e-12;
+  EXPECT_GE(at_limit, 1);
+  EXPECT_LE(residual_inf(problem, y), 1e-9);
+  EXPECT_GT(value_of(nearest, problem, y), unbounded.objective_value);
+  expect_round_trip(problem, y);
+  expect_no_feasible_descent(problem, nearest, y);
+}
+
+TEST(NloptInverse, GlobalIsNoWorseThanLocalFromTheSameStart) {
+  const Model m = default_model();
+  const Pose pose = kPoses[0];
+  const InverseEquilibrium problem(m, pose, Wrench::Zero());
+  const Eigen::VectorXd start = tracked_start(m, pose, Wrench::Zero());
+  const auto energy = make_min_energy_objective();
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  for (const InverseObjective* objective : std::vector<const InverseObjective*>{energy.get(), &nearest}) {
+    SCOPED_TRACE(objective->name());
+    Eigen::VectorXd local = start, global = start;
+    const SolveReport local_rep = make_inverse_backend("nlopt")->solve(problem, *objective, &local);
+    const SolveReport global_rep = make_inverse_backend("nlopt-global")->solve(problem, *objective, &global);
+    ASSERT_TRUE(local_rep.converged()) << local_rep.message;
+    ASSERT_TRUE(global_rep.converged()) << global_rep.message;
+    EXPECT_EQ(global_rep.solver, "nlopt-global");
+    // Its first local run is exactly `nlopt` from this start; rounding only.
+    EXPECT_LE(value_of(*objective, problem, global), value_of(*objective, problem, local) + 1e-14);
+    EXPECT_LE(residual_inf(problem, global), 1e-9);
+    expect_round_trip(problem, global);
+  }
+}
+
+TEST(NloptInverse, AnAttainableTargetStiffnessIsFoundAgain) {
+  // K of a known stable equilibrium (inputs u, loaded) as the target at its
+  // pose: the global search from a cold start must reach it. The
+  // inputs may differ from u (another equilibrium with the same K would do);
+  // the achieved K must be within 1 % (Frobenius, relative).
+  const Model m = default_model();
+  const Wrench load(0.3, -0.5, 0.01);
   for (const Inputs& u : {(Inputs() << -0.05, 0.1, 0.01, -0.05, 0.06, 0.08).finished(),
                           (Inputs() << -0.03, -0.2, 0.0, 0.1, 0.05, 0.3).finished()}) {
-    const Wrench load(0.3, -0.5, 0.01);
+    SCOPED_TRACE(testing::Message() << "u " << u.transpose());
     const ForwardResult f = solve_forward(m, u, load, {});
-    ASSERT_TRUE(f.report.converged());
+    ASSERT_TRUE(f.report.converged()) << f.report.message;
     ASSERT_TRUE(f.analysis.stiffness.has_value());
     const Eigen::Matrix3d K = *f.analysis.stiffness;
-    const Pose p = f.state.tail<3>();
-    auto target = make_target_stiffness_objective(K);
-    auto maxs = make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l);
-    for (const InverseObjective* obj : std::vector<const InverseObjective*>{target.get(), maxs.get()}) {
-      for (const char* solver : {"nlopt", "nlopt-global"}) {
-        InverseSolveOptions o;
-        o.solver = solver;
-        const InverseResult r = solve_inverse(m, p, load, *obj, o);
-        double err = -1;
-        if (r.equilibrium.analysis.stiffness) err = (*r.equilibrium.analysis.stiffness - K).norm() / K.norm();
-        std::printf("%s %s: %s f=%.6g relK=%.3g it=%d t=%.4f du=%.3g %s\n", obj->name().c_str(), solver,
-                    to_string(r.report.status), r.objective_value, err, r.report.iterations, r.report.time_s,
-                    (r.inputs - u).norm(), r.report.message.c_str());
-      }
-    }
+    const auto target = make_target_stiffness_objective(K);
+    InverseSolveOptions o;
+    o.solver = "nlopt-global";
+    const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
+    ASSERT_TRUE(r.report.converged()) << r.report.message;
+    EXPECT_LT(r.objective_value, 1e-8);  // measured 1e-24: the target itself
+    ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
+    EXPECT_LT((*r.equilibrium.analysis.stiffness - K).norm(), 0.01 * K.norm());
+    EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
 
-TEST(Explore, ManyTargets) {
-  Model m = default_model();
-  if (const char* e = std::getenv("PPCM_N")) m.discretization.segments = std::atoi(e);
-  const Inputs home = straight_configuration(m).inputs;
-  std::srand(std::getenv("PPCM_SRAND") ? std::atoi(std::getenv("PPCM_SRAND")) : 5);
-  const char* solver = std::getenv("PPCM_SOLVER") ? std::getenv("PPCM_SOLVER") : "nlopt";
-  int ok = 0, total = 0, evals = 0; double time = 0;
-  for (int k = 0; k < (std::getenv("PPCM_COUNT") ? std::atoi(std::getenv("PPCM_COUNT")) : 12); ++k) {
-    Inputs d;
-    for (int i = 0; i < 6; ++i) d(i) = (std::rand() / double(RAND_MAX) * 2 - 1) * (i % 2 == 0 ? 0.03 : 0.3);
-    const Inputs u = home + d;
-    const Wrench load(0.2, -0.3, 0.0);
-    const ForwardResult f = solve_forward(m, u, load, {});
-    if (!f.report.converged() || !f.analysis.stiffness) continue;
-    const Eigen::Matrix3d K = *f.analysis.stiffness;
-    auto target = make_target_stiffness_objective(K);
-    if (std::getenv("PPCM_ONLY") && std::atoi(std::getenv("PPCM_ONLY")) != k) continue;
-    if (std::getenv("PPCM_SET_TRUE")) { std::ostringstream os; os << u.transpose(); setenv("PPCM_TRUE_U", os.str().c_str(), 1); }
-    InverseSolveOptions o;
-    o.solver = solver;
-    const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
-    ++total; ok += r.report.converged(); evals += r.report.iterations; time += r.report.time_s;
-    std::printf("target %d: %s f=%.3g it=%d t=%.3f %s\n", k, to_string(r.report.status), r.objective_value, r.report.iterations, r.report.time_s, r.report.message.substr(0, 160).c_str());
+TEST(NloptInverse, TargetStiffnessFromNearbyInputsConvergesLocally) {
+  // From inputs near the equilibrium that has the target K, `nlopt` alone
+  // reaches f ~ 0: the stationarity test passes where f attains 0 and its
+  // gradient vanishes with it.
+  const Model m = default_model();
+  const Wrench load(0.3, -0.5, 0.01);
+  const Inputs u = (Inputs() << -0.05, 0.1, 0.01, -0.05, 0.06, 0.08).finished();
+  const ForwardResult f = solve_forward(m, u, load, {});
+  ASSERT_TRUE(f.report.converged());
+  const auto target = make_target_stiffness_objective(*f.analysis.stiffness);
+  InverseSolveOptions o;
+  o.solver = "nlopt";
+  o.start_inputs = u + (Inputs() << 0.002, -0.03, 0.001, 0.02, -0.002, 0.03).finished();
+  const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  EXPECT_LT(r.objective_value, 1e-8);
+  EXPECT_LT((*r.equilibrium.analysis.stiffness - *f.analysis.stiffness).norm(), 0.01 * f.analysis.stiffness->norm());
+}
+
+TEST(NloptInverse, AnExhaustedBudgetIsReportedWithTheBestFeasiblePoint) {
+  const Model m = default_model();
+  const Pose pose = kPoses[1];
+  const InverseEquilibrium problem(m, pose, Wrench::Zero());
+  const Eigen::VectorXd start = tracked_start(m, pose, Wrench::Zero());
+  const auto energy = make_min_energy_objective();
+  InverseBackendOptions tight;
+  tight.max_iterations = 2;
+  for (const char* name : {"nlopt", "nlopt-global"}) {
+    SCOPED_TRACE(name);
+    Eigen::VectorXd y = start;
+    const SolveReport rep = make_inverse_backend(name, tight)->solve(problem, *energy, &y);
+    EXPECT_FALSE(rep.converged());
+    EXPECT_FALSE(rep.message.empty());
+    // Still a feasible point, no worse than the start.
+    EXPECT_LE(residual_inf(problem, y), 1e-9);
+    EXPECT_LE(value_of(*energy, problem, y), value_of(*energy, problem, start));
   }
-  std::printf("%s: %d of %d converged, %d evaluations, %.3f s\n", solver, ok, total, evals, time);
+  Eigen::VectorXd y = start;
+  const SolveReport rep = make_inverse_backend("nlopt", tight)->solve(problem, *energy, &y);
+  EXPECT_EQ(rep.status, SolveStatus::kIterationLimit);
+  EXPECT_NE(rep.message.find("MAXEVAL_REACHED"), std::string::npos) << rep.message;
+  EXPECT_LE(rep.iterations, 2);
+  // Through solve_inverse: a failure, with the point.
+  InverseSolveOptions o;
+  o.solver = "nlopt";
+  o.backend.max_iterations = 2;
+  const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), *energy, o);
+  EXPECT_FALSE(r.report.converged());
+  EXPECT_TRUE(r.has_point);
+  EXPECT_NE(r.report.message.find("nlopt"), std::string::npos) << r.report.message;
+}
+
+TEST(NloptInverse, StopWhenFeasibleRestoresTheEquilibrium) {
+  // From the straight state at the asked pose (not an equilibrium there),
+  // the first feasible point ends the run.
+  const Model m = default_model();
+  const Pose pose = kPoses[0];
+  const InverseEquilibrium problem(m, pose, Wrench::Zero());
+  const Eigen::VectorXd start = tracked_start(m, pose, Wrench::Zero());
+  Eigen::VectorXd y = start;
+  y.head<6>() += (Inputs() << 0.002, 0.01, -0.001, 0.01, 0.002, -0.01).finished();
+  ASSERT_GT(residual_inf(problem, y), 1e-6);
+  InverseBackendOptions o;
+  o.stop_when_feasible = true;
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const SolveReport rep = make_inverse_backend("nlopt", o)->solve(problem, nearest, &y);
+  ASSERT_TRUE(rep.converged()) << rep.message;
+  EXPECT_LE(residual_inf(problem, y), 1e-9);
+}
+
+TEST(NloptInverse, InvalidOptionsAndStartsAreRefused) {
+  const Model m = default_model();
+  const InverseEquilibrium problem(m, kPoses[0], Wrench::Zero());
+  const NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const Eigen::VectorXd good = tracked_start(m, kPoses[0], Wrench::Zero());
+  InverseBackendOptions bad;
+  bad.max_iterations = 0;
+  Eigen::VectorXd y = good;
+  EXPECT_EQ(make_inverse_backend("nlopt", bad)->solve(problem, nearest, &y).status, SolveStatus::kInvalidOptions);
+  bad = {};
+  bad.constraint_tolerance = 0;
+  EXPECT_EQ(make_inverse_backend("nlopt", bad)->solve(problem, nearest, &y).status, SolveStatus::kInvalidOptions);
+  Eigen::VectorXd short_y = good.head(10);
+  EXPECT_EQ(make_inverse_backend("nlopt")->solve(problem, nearest, &short_y).status, SolveStatus::kInvalidOptions);
+  y = good;
+  y(8) = std::nan("");
+  EXPECT_EQ(make_inverse_backend("nlopt")->solve(problem, nearest, &y).status, SolveStatus::kNumericalFailure);
+  // A stiffness objective where the compliance is not defined: the
+  // straight strips at home (M singular) cannot start.
+  const Pose home = straight_configuration(m).pose;
+  const InverseEquilibrium at_home(m, home, Wrench::Zero());
+  Eigen::VectorXd straight = at_home.pack(straight_configuration(m).inputs, at_home.forward().straight_state(home));
+  const auto target = make_target_stiffness_objective(Eigen::Matrix3d::Identity() * 100.0);
+  const SolveReport rep = make_inverse_backend("nlopt")->solve(at_home, *target, &straight);
+  EXPECT_EQ(rep.status, SolveStatus::kNumericalFailure);
+  EXPECT_NE(rep.message.find("cannot be evaluated"), std::string::npos) << rep.message;
 }
 
 }  // namespace

@@ -6,12 +6,12 @@
 #include <cmath>
 #include <memory>
 #include <sstream>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include <Eigen/QR>
 
+#include "nlopt_handle.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 
@@ -22,10 +22,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-struct OptDeleter {
-  void operator()(nlopt_opt o) const { nlopt_destroy(o); }
-};
-using OptHandle = std::unique_ptr<std::remove_pointer_t<nlopt_opt>, OptDeleter>;
+using nlopt_detail::OptHandle;
 
 // The energy form as NLopt sees it, plus the forward criterion at every
 // objective evaluation.
@@ -271,12 +268,7 @@ class NloptBackend final : public ForwardBackend {
       if (!local) return finish(SolveStatus::kNumericalFailure, "NLopt could not create the local optimiser");
       setup = nlopt_set_local_optimizer(opt.get(), local.get());  // copies it
     }
-    if (setup <= 0) {
-      std::ostringstream os;
-      os << "NLopt refused the set-up: " << nlopt_result_to_string(setup);
-      if (const char* err = nlopt_get_errmsg(opt.get())) os << " (" << err << ")";
-      return finish(SolveStatus::kInvalidOptions, os.str());
-    }
+    if (setup <= 0) return finish(SolveStatus::kInvalidOptions, nlopt_detail::refused_setup_message(opt.get(), setup));
 
     double f_min = 0.0;
     const nlopt_result result = nlopt_optimize(opt.get(), z.data(), &f_min);

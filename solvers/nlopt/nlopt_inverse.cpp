@@ -1,10 +1,8 @@
 #include "nlopt_inverse.hpp"
 
 #include <algorithm>
-#include <cstdlib> // DEBUG
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -435,12 +433,7 @@ bool stable_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y) {
 class NloptGlobalInverse final : public InverseBackend {
  public:
   NloptGlobalInverse(const InverseBackendOptions& options, const NloptGlobalOptions& global)
-      : options_(options), global_(global) {
-    if (const char* e = std::getenv("PPCM_SAMPLES")) global_.samples = std::atoi(e);
-    if (const char* e = std::getenv("PPCM_RUNS")) global_.max_local_runs = std::atoi(e);
-    if (const char* e = std::getenv("PPCM_WALK")) global_.walk_iterations = std::atoi(e);
-    if (const char* e = std::getenv("PPCM_RC")) global_.cluster_radius = std::atof(e);
-  }
+      : options_(options), global_(global) {}
   std::string name() const override { return "nlopt-global"; }
   bool supports(const InverseObjective&) const override { return true; }
   SolveReport solve(const InverseEquilibrium& problem, const InverseObjective& objective, Eigen::VectorXd* y) override;

@@ -31,8 +31,9 @@
 // (the elastic energy is 1/2 |z_theta|^2, as in the forward `nlopt`), the
 // tip forces in 2 sqrt(k)/L and moments in sqrt(k) (k of a revolute joint):
 // a unit step in any of them changes the joint torques alike (arms ~ L/2).
-// Measured against forces in EI/L^2 and moments in EI/L: 40 % fewer
-// evaluations on `nearest` and `min-energy`. The constraints stay in their
+// Against forces in EI/L^2 and moments in EI/L it halves the evaluations
+// on `nearest` and `min-energy` (measured at 3 poses: 211 -> 111 at n = 20,
+// 229 -> 102 at n = 80); cond(J diag(s)) is ~1e3 at n = 20 and 80. The constraints stay in their
 // units (m, rad, N, N m), with NLopt's feasibility tolerance equal to
 // constraint_tolerance on every row, so NLopt's "feasible" is ours.
 //
@@ -49,7 +50,12 @@
 //    and of the active bounds (the projected gradient), is at most
 //    kNloptInverseStationarityTolerance times the larger of |grad_z f|_inf
 //    there and at the start, plus 1e-12 (rounding noise where f attains 0);
-//    and the active bounds' multipliers have the sign of a minimum.
+//    and the active bounds' multipliers have the sign of a minimum. Measured
+//    at converged points (n = 20): 1e-14..1e-10 relative from the tracked
+//    starts on `nearest` and `min-energy`, up to 1e-7 on the stiffness
+//    objectives and 2e-6 from some of nlopt-global's seeds; SLSQP's floor
+//    on `max-stiffness` at n = 80 is 1e-6..3e-5 (confirmed by differences
+//    along the solution set), so some of those runs end kNoProgress.
 // SLSQP also ends on XTOL_REACHED short of stationarity, when its line
 // search shrinks the steps to nothing (seen on the stiffness objectives):
 // it is then restarted from its last point (a fresh quasi-Newton Hessian),
@@ -60,11 +66,13 @@
 // kNumericalFailure. Not converged, *y is the best feasible point within the
 // bounds met (lowest objective; the start if it was one), else SLSQP's last.
 //
-// options.max_iterations bounds the objective evaluations of one SLSQP run
-// (one per SQP iteration plus line-search trials); iterations in the report
-// = objective evaluations; history = one record per evaluation (|r|_inf,
-// |dy|_inf from the previous evaluation). stop_when_feasible: the first
-// evaluated point that is feasible within the bounds ends the run,
+// options.max_iterations bounds the objective evaluations of a solve, its
+// restarts included (one per SQP iteration plus line-search trials;
+// nlopt-global: of each of its local runs). iterations in the report =
+// objective evaluations; history = one record per evaluation (|r|_inf,
+// |dy|_inf from the previous one; none where the objective could not be
+// evaluated, as SLSQP then asks for no constraints). stop_when_feasible:
+// the first evaluated point feasible within the bounds ends the run,
 // converged.
 #pragma once
 
@@ -75,13 +83,15 @@
 namespace ppcm {
 
 inline constexpr double kNloptInverseStepTolerance = 1e-10;       // |dz| per variable
-inline constexpr double kNloptInverseStationarityTolerance = 1e-6;  // relative projected gradient
+inline constexpr double kNloptInverseStationarityTolerance = 1e-5;  // relative projected gradient
 
-// Defaults measured on 24 attainable target stiffnesses at n = 20 (cold
-// start, the default model): 23 found (relative error 1e-12), 1.0..2.2 s
-// each; 96 samples find 9 of 12, 200 without clustering the same as with.
+// Defaults: on 24 attainable target stiffnesses (K of random stable loaded
+// equilibria, default model, n = 20, cold start through solve_inverse) 22
+// are found (K to 1e-12; the other two end at 2 % and 3 %), in 0.85..2.7 s
+// each; `nlopt` alone finds 3 (10..93 ms). `nearest` and `min-energy` take
+// 1.5..1.8 s, `max-stiffness` 4.4..6 s.
 struct NloptGlobalOptions {
-  // Sampled inputs; each costs one Gauss-Newton walk (~1 ms at n = 20).
+  // Sampled inputs; each costs one Gauss-Newton walk (~3 ms at n = 20).
   int samples = 200;
   // Gauss-Newton iterations of a walk: a seed need not be the point
   // nearest to its sample (30 against 500: seeds as good, 3x faster).
@@ -89,7 +99,9 @@ struct NloptGlobalOptions {
   // A seed is not polished when a better seed lies within this distance
   // (metric of `nearest`: q in l, psi in rad); measured basins are ~0.2.
   double cluster_radius = 0.15;
-  // At most this many SLSQP runs from seeds (~20..60 ms each at n = 20).
+  // At most this many SLSQP runs from seeds (~5..50 ms each at n = 20).
+  // Fewer lose optima: on `nearest` and `min-energy` at 3 poses, 100 runs
+  // end above what 200 find in 3 of 6 cases.
   int max_local_runs = 200;
   // Offset into the Halton sequence: another seed, another deterministic
   // set of samples.
