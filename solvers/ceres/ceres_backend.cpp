@@ -107,12 +107,7 @@ class CeresForwardBackend final : public ForwardBackend {
     const auto t0 = Clock::now();
     SolveReport rep;
     rep.solver = name();
-    auto finish = [&](SolveStatus status, std::string message) {
-      rep.status = status;
-      rep.message = std::move(message);
-      rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      return rep;
-    };
+    const ReportCloser finish(rep, t0);
     const double tolerance = options_.residual_tolerance;
     {
       std::ostringstream why;

@@ -209,12 +209,7 @@ SolveReport CeresInverseBackend::solve(const InverseEquilibrium& problem, const 
   const auto t0 = Clock::now();
   SolveReport rep;
   rep.solver = name();
-  auto finish = [&](SolveStatus status, std::string message) {
-    rep.status = status;
-    rep.message = std::move(message);
-    rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   const InverseLayout& L = problem.layout();
   const double tolerance = options_.constraint_tolerance;
   {

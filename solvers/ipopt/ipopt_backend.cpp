@@ -269,12 +269,7 @@ class IpoptBackend final : public ForwardBackend {
     const auto t0 = std::chrono::steady_clock::now();
     SolveReport rep;
     rep.solver = name();
-    auto finish = [&](SolveStatus s, std::string msg) {
-      rep.status = s;
-      rep.message = std::move(msg);
-      rep.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      return rep;
-    };
+    const ReportCloser finish(rep, t0);
     std::ostringstream os;
     if (options_.max_iterations < 1) os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
     else if (!(options_.residual_tolerance > 0))

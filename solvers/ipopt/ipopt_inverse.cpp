@@ -372,12 +372,7 @@ SolveReport IpoptInverse::solve(const InverseEquilibrium& problem, const Inverse
   const auto t0 = Clock::now();
   SolveReport rep;
   rep.solver = name();
-  auto finish = [&](SolveStatus s, const std::string& msg) {
-    rep.status = s;
-    rep.message = msg;
-    rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   std::ostringstream os;
   if (options_.max_iterations < 1) os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
   else if (!(options_.constraint_tolerance > 0))

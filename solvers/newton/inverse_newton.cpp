@@ -119,12 +119,7 @@ SolveReport InverseNewton::solve(const InverseEquilibrium& problem, const Invers
   const auto t0 = std::chrono::steady_clock::now();
   SolveReport rep;
   rep.solver = name();
-  auto finish = [&](SolveStatus s, const std::string& msg) {
-    rep.status = s;
-    rep.message = msg;
-    rep.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   const auto* nearest = dynamic_cast<const NearestObjective*>(&objective);
   if (!nearest)
     return finish(SolveStatus::kInvalidOptions, "the newton inverse backend solves only the 'nearest' objective");

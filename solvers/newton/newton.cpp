@@ -23,12 +23,7 @@ bool NewtonOptions::validate(std::string* why) const {
 SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::VectorXd* x) {
   const auto t0 = std::chrono::steady_clock::now();
   SolveReport rep;
-  auto finish = [&](SolveStatus s, std::string msg) {
-    rep.status = s;
-    rep.message = std::move(msg);
-    rep.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   std::string why;
   if (!opt.validate(&why)) return finish(SolveStatus::kInvalidOptions, why);
 

@@ -216,12 +216,7 @@ class NloptBackend final : public ForwardBackend {
     const auto t0 = Clock::now();
     SolveReport rep;
     rep.solver = name();
-    auto finish = [&](SolveStatus s, const std::string& msg) {
-      rep.status = s;
-      rep.message = msg;
-      rep.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      return rep;
-    };
+    const ReportCloser finish(rep, t0);
     std::ostringstream why;
     if (options_.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
     else if (!(options_.residual_tolerance > 0))

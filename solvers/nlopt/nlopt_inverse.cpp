@@ -231,12 +231,7 @@ SolveReport solve_slsqp(const InverseEquilibrium& problem, const InverseObjectiv
   SolveReport rep;
   rep.solver = "nlopt";
   *value = HUGE_VAL;
-  auto finish = [&](SolveStatus s, const std::string& msg) {
-    rep.status = s;
-    rep.message = msg;
-    rep.time_s = seconds_since(t0);
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   std::ostringstream why;
   if (options.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options.max_iterations << ")";
   else if (!(options.constraint_tolerance > 0))
@@ -448,12 +443,7 @@ SolveReport NloptGlobalInverse::solve(const InverseEquilibrium& problem, const I
   const auto t0 = Clock::now();
   SolveReport rep;
   rep.solver = name();
-  auto finish = [&](SolveStatus s, const std::string& msg) {
-    rep.status = s;
-    rep.message = msg;
-    rep.time_s = seconds_since(t0);
-    return rep;
-  };
+  const ReportCloser finish(rep, t0);
   std::ostringstream why;
   if (global_.samples < 0) why << "samples must be >= 0 (got " << global_.samples << ")";
   else if (global_.walk_iterations < 1) why << "walk_iterations must be >= 1 (got " << global_.walk_iterations << ")";

@@ -3,6 +3,7 @@
 // with no answer: callers must not use the state it leaves behind as one.
 #pragma once
 
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,23 @@ struct SolveReport {
   std::vector<IterationRecord> history;
 
   bool converged() const { return status == SolveStatus::kConverged; }
+};
+
+// How every backend ends a solve: finish(status, message) sets both, the
+// time since `start`, and returns the report.
+class ReportCloser {
+ public:
+  ReportCloser(SolveReport& report, std::chrono::steady_clock::time_point start) : report_(report), start_(start) {}
+  SolveReport operator()(SolveStatus status, std::string message) const {
+    report_.status = status;
+    report_.message = std::move(message);
+    report_.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    return report_;
+  }
+
+ private:
+  SolveReport& report_;
+  std::chrono::steady_clock::time_point start_;
 };
 
 }  // namespace ppcm
