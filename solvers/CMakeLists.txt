@@ -2,7 +2,7 @@
 # .cpp files. ppcm_solver_report is what they all share (the report);
 # ppcm_solvers adds the registry, the continuation and the inverse
 # orchestration on top of them.
-add_library(ppcm_solver_report common/solve_report.cpp)
+add_library(ppcm_solver_report common/solve_report.cpp common/backend_options.cpp)
 target_include_directories(ppcm_solver_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ppcm_solver_report PUBLIC ppcm::problems)
 

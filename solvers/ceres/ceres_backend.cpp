@@ -111,9 +111,7 @@ class CeresForwardBackend final : public ForwardBackend {
     const double tolerance = options_.residual_tolerance;
     {
       std::ostringstream why;
-      if (options_.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-      else if (!(options_.residual_tolerance > 0))
-        why << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
+      if (std::string bad; !options_.validate(&bad)) why << bad;
       else if (x->size() != problem.layout().size())
         why << "the start state has " << x->size() << " entries, the forward layout " << problem.layout().size();
       if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());

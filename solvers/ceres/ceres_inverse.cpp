@@ -214,10 +214,7 @@ SolveReport CeresInverseBackend::solve(const InverseEquilibrium& problem, const 
   const double tolerance = options_.constraint_tolerance;
   {
     std::ostringstream why;
-    if (options_.max_iterations < 1)
-      why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-    else if (!(tolerance > 0))
-      why << "constraint_tolerance must be > 0 (got " << tolerance << ")";
+    if (std::string bad; !options_.validate(&bad)) why << bad;
     else if (y->size() != L.size())
       why << "the start has " << y->size() << " entries, the inverse layout " << L.size();
     else if (!supports(objective))

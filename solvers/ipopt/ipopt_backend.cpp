@@ -271,9 +271,7 @@ class IpoptBackend final : public ForwardBackend {
     rep.solver = name();
     const ReportCloser finish(rep, t0);
     std::ostringstream os;
-    if (options_.max_iterations < 1) os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-    else if (!(options_.residual_tolerance > 0))
-      os << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
+    if (std::string bad; !options_.validate(&bad)) os << bad;
     if (!os.str().empty()) return finish(SolveStatus::kInvalidOptions, os.str());
     if (x->size() != problem.layout().size() || !x->allFinite())
       return finish(SolveStatus::kNumericalFailure, "the start state is not a finite state of this problem");

@@ -374,9 +374,7 @@ SolveReport IpoptInverse::solve(const InverseEquilibrium& problem, const Inverse
   rep.solver = name();
   const ReportCloser finish(rep, t0);
   std::ostringstream os;
-  if (options_.max_iterations < 1) os << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-  else if (!(options_.constraint_tolerance > 0))
-    os << "constraint_tolerance must be > 0 (got " << options_.constraint_tolerance << ")";
+  if (std::string bad; !options_.validate(&bad)) os << bad;
   else if (y->size() != problem.layout().size())
     os << "the start has " << y->size() << " unknowns, the problem " << problem.layout().size();
   if (!os.str().empty()) return finish(SolveStatus::kInvalidOptions, os.str());

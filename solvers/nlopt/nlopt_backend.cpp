@@ -218,9 +218,7 @@ class NloptBackend final : public ForwardBackend {
     rep.solver = name();
     const ReportCloser finish(rep, t0);
     std::ostringstream why;
-    if (options_.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options_.max_iterations << ")";
-    else if (!(options_.residual_tolerance > 0))
-      why << "residual_tolerance must be > 0 (got " << options_.residual_tolerance << ")";
+    if (std::string bad; !options_.validate(&bad)) why << bad;
     if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());
     const bool slsqp = method_ == NloptMethod::kSlsqp;
     const ForwardBackendOptions shared_default;

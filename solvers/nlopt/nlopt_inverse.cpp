@@ -233,9 +233,7 @@ SolveReport solve_slsqp(const InverseEquilibrium& problem, const InverseObjectiv
   *value = HUGE_VAL;
   const ReportCloser finish(rep, t0);
   std::ostringstream why;
-  if (options.max_iterations < 1) why << "max_iterations must be >= 1 (got " << options.max_iterations << ")";
-  else if (!(options.constraint_tolerance > 0))
-    why << "constraint_tolerance must be > 0 (got " << options.constraint_tolerance << ")";
+  if (std::string bad; !options.validate(&bad)) why << bad;
   else if (y->size() != problem.layout().size())
     why << "the start has " << y->size() << " unknowns, the problem " << problem.layout().size();
   if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());

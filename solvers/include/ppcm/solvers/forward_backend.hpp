@@ -19,6 +19,9 @@ struct ForwardBackendOptions {
   int max_iterations = 100;
   // Every backend is judged on the same forward residual, |r|_inf.
   double residual_tolerance = 1e-10;
+
+  // False, with a reason naming the option, when they cannot be used.
+  bool validate(std::string* why) const;
 };
 
 class ForwardBackend {

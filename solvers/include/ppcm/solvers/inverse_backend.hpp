@@ -22,6 +22,9 @@ struct InverseBackendOptions {
   // For continuation: stop as soon as the constraints hold (the objective
   // then only chooses the direction of the steps). Honoured by `newton`.
   bool stop_when_feasible = false;
+
+  // False, with a reason naming the option, when they cannot be used.
+  bool validate(std::string* why) const;
 };
 
 class InverseBackend {
