@@ -371,46 +371,5 @@ TEST(IpoptBackend, PrintsNothing) {
   EXPECT_EQ(err, "");
 }
 
-// Not a test: iterations and times of ipopt and newton-dense from the same
-// perturbed equilibrium, for the report. Run with
-//   ppcm_ipopt_tests --gtest_also_run_disabled_tests --gtest_filter='*Timing*'
-TEST(IpoptBackend, DISABLED_TimingAgainstNewtonDense) {
-  for (int n : {20, 80}) {
-    const Model m = model_with(n, false);
-    const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
-    Eigen::VectorXd want;
-  ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &want));
-    std::mt19937 rng(3);
-    std::normal_distribution<double> noise(0.0, 1.0);
-    Eigen::VectorXd start = want;
-    for (int i = 0; i < start.size(); ++i) start(i) += 1e-3 * noise(rng);
-    for (const char* name : {"newton-dense", "ipopt"}) {
-      const auto backend = make_forward_backend(name);
-      for (const char* from : {"perturbed", "guess"}) {
-        const int reps = 20;
-        double t = 0.0;
-        SolveReport rep;
-        for (int k = 0; k < reps; ++k) {
-          Eigen::VectorXd x = std::string(from) == "perturbed"
-                                  ? start
-                                  : guess_state(problem, pose_of(problem, want));
-          rep = backend->solve(problem, &x);
-          t += rep.time_s;
-        }
-        std::printf("n=%d %-12s from %-9s: %s, %d iterations, |r|_inf %.2e, %.3f ms\n", n, name, from,
-                    rep.converged() ? "converged" : "FAILED", rep.iterations, rep.residual_inf, 1e3 * t / reps);
-      }
-    }
-    for (const char* name : {"newton-dense", "ipopt"}) {
-      ForwardSolveOptions opt;
-      opt.solver = name;
-      const ForwardResult r = solve_forward(m, bent_inputs(), bent_load(), opt);
-      std::printf("n=%d %-12s continuation: %s, %d steps, %d iterations, %.3f ms\n", n, name,
-                  r.report.converged() ? "converged" : "FAILED", r.continuation_steps, r.report.iterations,
-                  1e3 * r.report.time_s);
-    }
-  }
-}
-
 }  // namespace
 }  // namespace ppcm
