@@ -187,14 +187,6 @@ InverseEquilibrium inverse_at(const Equilibrium& e) {
   return InverseEquilibrium(e.forward.model(), e.pose(), e.forward.load());
 }
 
-// The equilibrium analysis (tip-held limb blocks, Schur complement on the
-// admissible platform directions) and M^-1 are two factorisations of the
-// same linear algebra. Measured: 2e-13 and 8e-15 relative without axial
-// joints, 3e-9 with them (C itself agrees with an extended-precision LU of M
-// to 3e-15 in all three; the analysis's error is likely its unscaled
-// eigen-decomposition of the tip-held limb Hessian, whose absolute error
-// eps EA/l falls on bending eigenvalues ~EI/l, 5e7 times smaller).
-// 1e-8 is the bound asked of the two.
 TEST(ComplianceSensitivity, EqualsTheEquilibriumAnalysis) {
   for (size_t i = 0; i < equilibria().size(); ++i) {
     const Equilibrium& e = equilibria()[i];
@@ -294,6 +286,31 @@ VectorXd perturbed(const InverseEquilibrium& inv, const VectorXd& y, std::mt1993
 // as 3e-2 to 1.
 constexpr double kGradientTol = 1e-7;
 
+// d<G, C>/dy from compliance_sensitivity against central differences of
+// <G, C(y)>; the analytic gradient comes back in *g.
+void expect_compliance_gradient(const InverseEquilibrium& inv, const VectorXd& y, const Eigen::Matrix3d& G,
+                                VectorXd* g, double* worst) {
+  Eigen::Matrix3d C;
+  ASSERT_TRUE(compliance_sensitivity(inv, y, &C, &G, g));
+  ASSERT_EQ(g->size(), inv.layout().size());
+  const VectorXd fd = central_gradient(
+      [&](const VectorXd& z) {
+        Eigen::Matrix3d Cz;
+        EXPECT_TRUE(compliance_sensitivity(inv, z, &Cz, nullptr, nullptr));
+        return (G.array() * Cz.array()).sum();
+      },
+      inv.layout(), y);
+  EXPECT_TRUE(gradients_near(inv.layout(), *g, fd, kGradientTol, worst));
+}
+
+// The equilibrium analysis (tip-held limb blocks, Schur complement on the
+// admissible platform directions) and M^-1 are two factorisations of the
+// same linear algebra. Measured: 2e-13 and 8e-15 relative without axial
+// joints, 3e-9 with them (C itself agrees with an extended-precision LU of M
+// to 3e-15 in all three; the analysis's error is likely its unscaled
+// eigen-decomposition of the tip-held limb Hessian, whose absolute error
+// eps EA/l falls on bending eigenvalues ~EI/l, 5e7 times smaller).
+// 1e-8 is the bound asked of the two.
 TEST(ComplianceSensitivity, GradientMatchesCentralDifferences) {
   std::mt19937 rng(5);
   double worst = 0;
@@ -306,18 +323,8 @@ TEST(ComplianceSensitivity, GradientMatchesCentralDifferences) {
       SCOPED_TRACE(equilibrium_cases()[i].name + (point == 0 ? ", at the equilibrium" : ", off it"));
       const VectorXd y = point == 0 ? y_eq : perturbed(inv, y_eq, rng);
       const Eigen::Matrix3d G = random_weight(rng, l);
-      Eigen::Matrix3d C;
       VectorXd g;
-      ASSERT_TRUE(compliance_sensitivity(inv, y, &C, &G, &g));
-      ASSERT_EQ(g.size(), inv.layout().size());
-      const VectorXd fd = central_gradient(
-          [&](const VectorXd& z) {
-            Eigen::Matrix3d Cz;
-            EXPECT_TRUE(compliance_sensitivity(inv, z, &Cz, nullptr, nullptr));
-            return (G.array() * Cz.array()).sum();
-          },
-          inv.layout(), y);
-      EXPECT_TRUE(gradients_near(inv.layout(), g, fd, kGradientTol, &worst));
+      expect_compliance_gradient(inv, y, G, &g, &worst);
       // The prismatic inputs translate the chains and leave C unchanged.
       for (int j = 0; j < kNumLimbs; ++j) EXPECT_EQ(g(2 * j), 0.0);
     }
@@ -349,17 +356,8 @@ TEST(ComplianceSensitivity, GradientMatchesCentralDifferencesOnAnOddGeometry) {
   double worst = 0;
   for (int trial = 0; trial < 2; ++trial) {
     const Eigen::Matrix3d G = random_weight(rng, characteristic_length(odd));
-    Eigen::Matrix3d C;
     VectorXd g;
-    ASSERT_TRUE(compliance_sensitivity(inv, y, &C, &G, &g));
-    const VectorXd fd = central_gradient(
-        [&](const VectorXd& z) {
-          Eigen::Matrix3d Cz;
-          EXPECT_TRUE(compliance_sensitivity(inv, z, &Cz, nullptr, nullptr));
-          return (G.array() * Cz.array()).sum();
-        },
-        inv.layout(), y);
-    EXPECT_TRUE(gradients_near(inv.layout(), g, fd, kGradientTol, &worst));
+    expect_compliance_gradient(inv, y, G, &g, &worst);
   }
   RecordProperty("worst_relative_error", sci(worst));
 }
