@@ -11,3 +11,7 @@ target_link_libraries(ppcm_convergence_study PRIVATE ppcm::solvers nlohmann_json
 # Inverse solves: path tracking with Gauss-Newton, cold solves per objective.
 add_executable(ppcm_inverse_benchmarks inverse_benchmarks.cpp)
 target_link_libraries(ppcm_inverse_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+
+# Compressive loads 0..9 N at near-upright inputs: newton against ipopt.
+add_executable(ppcm_compression_study compression_study.cpp)
+target_link_libraries(ppcm_compression_study PRIVATE ppcm::solvers CLI11::CLI11)

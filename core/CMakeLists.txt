@@ -6,6 +6,7 @@ add_library(ppcm_core
   src/limb_chain.cpp
   src/limb_kinematics.cpp
   src/configuration.cpp
+  src/manipulator.cpp
 )
 add_library(ppcm::core ALIAS ppcm_core)
 target_include_directories(ppcm_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

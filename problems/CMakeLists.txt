@@ -9,6 +9,9 @@ add_library(ppcm_problems
   src/inverse_equilibrium.cpp
   src/inverse_objectives.cpp
   src/compliance_sensitivity.cpp
+  src/start_guess.cpp
+  src/inverse_program.cpp
+  src/equilibrium_shape.cpp
 )
 add_library(ppcm::problems ALIAS ppcm_problems)
 target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

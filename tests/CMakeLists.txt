@@ -18,7 +18,7 @@ add_executable(ppcm_forward_tests
   test_backends.cpp
   test_inverse.cpp
 )
-target_link_libraries(ppcm_forward_tests PRIVATE ppcm::solvers ppcm_solver_newton GTest::gtest_main)
+target_link_libraries(ppcm_forward_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_forward_tests DISCOVERY_TIMEOUT 60)
 
 # The tool, run as a user runs it: exit codes and messages.
@@ -69,17 +69,33 @@ add_executable(ppcm_nlopt_inverse_tests test_nlopt_inverse.cpp)
 target_link_libraries(ppcm_nlopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_nlopt_inverse_tests DISCOVERY_TIMEOUT 60)
 
-# The Ceres inverse backend (penalty form), through its own factory, against
+# Every inverse backend of the registry on every objective it supports.
+# Ipopt among them: one thread, solves one after another.
+add_executable(ppcm_inverse_backend_tests test_inverse_backends.cpp)
+target_link_libraries(ppcm_inverse_backend_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_inverse_backend_tests DISCOVERY_TIMEOUT 60)
+
+# The Ceres inverse backend (penalty form), through the registry, against
 # the `newton` inverse backend and round trips.
 add_executable(ppcm_ceres_inverse_tests test_ceres_inverse.cpp)
-target_include_directories(ppcm_ceres_inverse_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/ceres)
-target_link_libraries(ppcm_ceres_inverse_tests PRIVATE ppcm::solvers ppcm_solver_ceres GTest::gtest_main)
+target_link_libraries(ppcm_ceres_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_ceres_inverse_tests DISCOVERY_TIMEOUT 60)
 
-# The Ipopt inverse backend, through its own factory, against the `newton`
+# The Ipopt inverse backend, through the registry, against the `newton`
 # inverse backend, the equilibrium analysis and forward round trips. MUMPS is
 # not thread-safe: the solves run one after another on the test's thread.
 add_executable(ppcm_ipopt_inverse_tests test_ipopt_inverse.cpp)
-target_include_directories(ppcm_ipopt_inverse_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/ipopt)
-target_link_libraries(ppcm_ipopt_inverse_tests PRIVATE ppcm::solvers ppcm_solver_ipopt GTest::gtest_main)
+target_link_libraries(ppcm_ipopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_ipopt_inverse_tests DISCOVERY_TIMEOUT 60)
+
+# Every equilibrium at given inputs (seeded starts and deflation), and the
+# mirror symmetry of what is found.
+add_executable(ppcm_modes_tests test_modes.cpp)
+target_link_libraries(ppcm_modes_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_modes_tests DISCOVERY_TIMEOUT 60)
+
+# Pseudo-arclength continuation along an input or load path: folds, branch
+# points and snaps against fine sweeps.
+add_executable(ppcm_path_tests test_path.cpp)
+target_link_libraries(ppcm_path_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_path_tests DISCOVERY_TIMEOUT 60)

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -219,6 +220,98 @@ TEST(Cli, InverseBadInputIsRefusedNamingTheValue) {
   expect_refused("inverse --pose 0,0.24,0 --objective max-stiffness --direction 0,0,0", "'0,0,0'");
   expect_refused("inverse --pose 0,0.24,0 --start-inputs 0.5,0,0,0,0.04,0", "q1 = 0.5");
   expect_refused("inverse --pose 0,0.24,0 --solver bogus", "'bogus'");
+}
+
+// Working modes through the tool: the mirror-symmetric inward-leaning inputs
+// hold two mirror-image stable equilibria (x = -+1.3 mm, tests/test_modes.cpp).
+const std::string kMirror = "--inputs -0.04,-0.3,0,0,0.04,0.3";
+
+TEST(Cli, ModesListsStableFirstWithEveryForwardKey) {
+  const Outcome r = run("modes " + kMirror + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"status", "message", "inputs", "load", "starts_tried", "modes"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  ASSERT_GE(j["modes"].size(), 2u);
+  EXPECT_TRUE(j["modes"][0]["stable"].get<bool>());
+  EXPECT_TRUE(j["modes"][1]["stable"].get<bool>());
+  // The two stable ones are mirror images: x and phi of opposite signs.
+  EXPECT_NEAR(j["modes"][0]["pose"][0].get<double>(), -j["modes"][1]["pose"][0].get<double>(), 1e-9);
+  bool seen_unstable = false;
+  for (const auto& m : j["modes"]) {
+    for (const char* key : {"pose", "tip_wrenches", "compliance", "stable", "stability_margin", "limb_order", "bending",
+                            "limbs", "energy"})
+      EXPECT_TRUE(m.contains(key)) << key;
+    if (!m["stable"].get<bool>()) seen_unstable = true;
+    else EXPECT_FALSE(seen_unstable) << "stable modes come first";
+  }
+  EXPECT_NE(j["message"].get<std::string>().find("not a proof"), std::string::npos);
+}
+
+TEST(Cli, GuessFileRestartsFromTheModeWritten) {
+  const Outcome modes = run("modes " + kMirror + " --json");
+  ASSERT_EQ(modes.code, 0) << modes.err;
+  const auto all = nlohmann::json::parse(modes.out);
+  // Each stable mode, written as a forward answer, read back with --guess.
+  for (int k = 0; k < 2; ++k) {
+    const std::string file = write_file("mode" + std::to_string(k) + ".json", all["modes"][k].dump());
+    const Outcome r = run("forward " + kMirror + " --guess " + file + " --json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_LE(j["iterations"].get<int>(), 1) << "a converged state needs no Newton step";
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(j["pose"][c].get<double>(), all["modes"][k]["pose"][c].get<double>(), 1e-12);
+  }
+}
+
+TEST(Cli, BendingAndGuessPoseChooseTheMirrorImage) {
+  for (const char* bending : {"-1,-1,1", "-1,1,1"}) {
+    const Outcome r = run("forward " + kMirror + " --bending " + bending + " --json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    const std::string got = std::to_string(j["bending"][0].get<int>()) + "," + std::to_string(j["bending"][1].get<int>()) +
+                            "," + std::to_string(j["bending"][2].get<int>());
+    EXPECT_EQ(got, bending);
+    // The same one by its pose.
+    std::ostringstream pose;
+    pose.precision(12);
+    pose << j["pose"][0].get<double>() << "," << j["pose"][1].get<double>() << "," << j["pose"][2].get<double>();
+    const auto g = nlohmann::json::parse(run("forward " + kMirror + " --guess-pose " + pose.str() + " --json").out);
+    EXPECT_NEAR(g["pose"][0].get<double>(), j["pose"][0].get<double>(), 1e-9) << bending;
+  }
+  // A signature that no stable equilibrium has: exit 1, and the ones found are named.
+  const Outcome none = run("forward " + kMirror + " --bending 1,1,1 --json");
+  EXPECT_EQ(none.code, 1) << none.out;
+  EXPECT_NE(nlohmann::json::parse(none.out)["message"].get<std::string>().find("bendings found"), std::string::npos);
+}
+
+TEST(Cli, PathReportsTheFoldAndSnapOfACompressiveRamp) {
+  const Outcome r = run("path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  std::vector<std::string> types;
+  for (const auto& e : j["events"]) types.push_back(e["type"].get<std::string>());
+  ASSERT_GE(types.size(), 2u);
+  EXPECT_EQ(types[0], "fold");
+  EXPECT_EQ(types[1], "snap");
+  EXPECT_TRUE(j["end"]["stable"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["points"].back()["t"].get<double>(), 1.0);
+  for (const auto& p : j["points"])
+    for (const char* key : {"t", "inputs", "load", "pose", "stable", "stability_margin", "bending", "limb_order"})
+      EXPECT_TRUE(p.contains(key)) << key;
+}
+
+TEST(Cli, ModesPathAndStartOptionsRefuseBadInput) {
+  expect_refused("modes --inputs 0,0,0", "--inputs");
+  expect_refused("modes " + kMirror + " --solver bogus", "'bogus'");
+  expect_refused("path " + kMirror, "--to-inputs");
+  expect_refused("path " + kMirror + " --to-inputs 0.5,0,0,0,0.04,0", "q1 = 0.5");
+  expect_refused("path " + kMirror + " --to-load 1,2", "--to-load");
+  expect_refused("forward " + kMirror + " --bending 1,0,1", "--bending");
+  expect_refused("forward " + kMirror + " --guess /nonexistent/file.json", "/nonexistent/file.json");
+  expect_refused("forward " + kMirror + " --guess " + write_file("bad.json", "{\"pose\": [0, 0.25, 0]}"),
+                 "no equilibrium");
+  expect_refused("forward " + kMirror + " --guess-pose 0,0.25,0 --guess " + write_file("x.json", "{}"), "--guess");
 }
 
 }  // namespace

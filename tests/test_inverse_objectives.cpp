@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -462,6 +463,77 @@ TEST(InverseObjectives, TargetStiffnessIsZeroAndStationaryWhereMet) {
   EXPECT_LT(g.lpNorm<Eigen::Infinity>(), 1e-8 * g_off.lpNorm<Eigen::Infinity>());
 }
 
+// --- least-squares forms ---------------------------------------------------------
+
+// Every objective with a least-squares form, at the perturbed points of
+// ValuesAndGradients: 1/2 |r|^2 is evaluate()'s value and J^T r its
+// gradient, and J is the central difference of r, row by row.
+//
+// Value: the same sums in another order (|E|_F^2 against 1/2 |sqrt(2) E|^2,
+// e^T C e against |L^T e|^2): a few eps relative, asked to 1e-13.
+// Gradient: two routes through the same factorised M (evaluate: one weight
+// G; J^T r: the six unit weights, then combined), which differ by round-off
+// only: measured 3e-15 relative per block (recorded as a property); asked
+// 1e-12, far below the 3e-2..1 a wrong term shows.
+// J: kGradientTol per row and block, for the reasons given there (measured
+// 4e-9).
+constexpr double kLeastSquaresGradientTol = 1e-12;
+
+TEST(InverseObjectives, LeastSquaresFormsReproduceTheObjectives) {
+  std::mt19937 rng(8);
+  double worst_gradient = 0, worst_jacobian = 0;
+  for (size_t i = 0; i < equilibria().size(); ++i) {
+    const Equilibrium& e = equilibria()[i];
+    SCOPED_TRACE(equilibrium_cases()[i].name);
+    const InverseEquilibrium inv = inverse_at(e);
+    const InverseLayout& L = inv.layout();
+    const double l = characteristic_length(inv.model());
+    const VectorXd y = perturbed(inv, inv.pack(e.forward.inputs(), e.state), rng);
+    Eigen::Matrix3d C;
+    ASSERT_TRUE(compliance_sensitivity(inv, y, &C, nullptr, nullptr));
+    Eigen::Matrix3d target = C.inverse();
+    target(0, 0) *= 1.3;
+    target(1, 2) += 0.1 * target(1, 2);
+    target(2, 1) = target(1, 2);
+    const Inputs ref = (Inputs() << 0.01, 0.2, -0.03, -0.1, 0.02, 0.05).finished();
+    const std::unique_ptr<InverseObjective> objectives[] = {
+        make_nearest_objective(ref, l), make_min_energy_objective(), make_target_stiffness_objective(target),
+        make_max_stiffness_objective(Eigen::Vector3d(1.0, 0.5, 2.0), l),
+        make_max_stiffness_objective(Eigen::Vector3d::UnitX(), l)};
+    int with_form = 0;
+    for (const auto& obj : objectives) {
+      if (!(obj->forms() & kLeastSquares)) continue;
+      ++with_form;
+      SCOPED_TRACE(obj->name());
+      double v;
+      VectorXd g, r, r_only;
+      MatrixXd J;
+      ASSERT_TRUE(obj->evaluate(inv, y, &v, &g));
+      ASSERT_TRUE(obj->residuals(inv, y, &r, &J));
+      ASSERT_TRUE(obj->residuals(inv, y, &r_only, nullptr));
+      EXPECT_EQ(r, r_only);
+      ASSERT_EQ(r.size(), obj->num_residuals(L));
+      ASSERT_EQ(J.rows(), r.size());
+      ASSERT_EQ(J.cols(), L.size());
+      EXPECT_NEAR(0.5 * r.squaredNorm(), v, 1e-13 * v);
+      EXPECT_TRUE(gradients_near(L, J.transpose() * r, g, kLeastSquaresGradientTol, &worst_gradient));
+      for (int row = 0; row < r.size(); ++row) {
+        const VectorXd fd = central_gradient(
+            [&](const VectorXd& z) {
+              VectorXd rz;
+              EXPECT_TRUE(obj->residuals(inv, z, &rz, nullptr));
+              return rz(row);
+            },
+            L, y);
+        EXPECT_TRUE(gradients_near(L, J.row(row).transpose(), fd, kGradientTol, &worst_jacobian)) << "row " << row;
+      }
+    }
+    EXPECT_EQ(with_form, 5);  // every objective has one
+  }
+  RecordProperty("worst_gradient_relative_error", sci(worst_gradient));
+  RecordProperty("worst_jacobian_relative_error", sci(worst_jacobian));
+}
+
 // --- the singular straight configuration ------------------------------------------
 
 TEST(ComplianceSensitivity, FalseAtTheStraightHomeConfiguration) {
@@ -477,6 +549,18 @@ TEST(ComplianceSensitivity, FalseAtTheStraightHomeConfiguration) {
   double v;
   EXPECT_FALSE(make_max_stiffness_objective(Eigen::Vector3d::UnitX(), 0.25)->evaluate(inv, y, &v, nullptr));
   EXPECT_FALSE(make_target_stiffness_objective(Eigen::Matrix3d::Identity())->evaluate(inv, y, &v, &g));
+  // Their least-squares forms refuse there too, with or without J.
+  {
+    VectorXd r;
+    MatrixXd J;
+    const std::unique_ptr<InverseObjective> stiffness[] = {
+        make_max_stiffness_objective(Eigen::Vector3d::UnitX(), 0.25),
+        make_target_stiffness_objective(Eigen::Matrix3d::Identity())};
+    for (const auto& obj : stiffness) {
+      EXPECT_FALSE(obj->residuals(inv, y, &r, nullptr)) << obj->name();
+      EXPECT_FALSE(obj->residuals(inv, y, &r, &J)) << obj->name();
+    }
+  }
   // With axial joints the straight strips can stretch: A keeps its rank, M
   // is regular (rcond ~1e-8 after equilibration) and C is the analysis's
   // (tolerance as in EqualsTheEquilibriumAnalysis, for the same reason).

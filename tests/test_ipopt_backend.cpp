@@ -6,6 +6,8 @@
 // on the test's own thread, one after another.
 #include <gtest/gtest.h>
 
+#include "finite_differences.hpp"
+
 #include <chrono>
 #include <cstdio>
 #include <random>
@@ -126,14 +128,7 @@ TEST_P(LagrangianHessian, MatchesFiniteDifferencesOfTheGradientAtABentConfigurat
   // both near 1e-10 for h = 1e-5 with the bending entries O(1) (K = EI/l ~
   // 0.7 N m, lambda . d2c ~ 2 N x 0.25 m); checked entry by entry against
   // 1e-7 (1 + |H_ij|), which also covers the axial EA/l ~ 3e7 on the diagonal.
-  const double h = 1e-5;
-  Eigen::MatrixXd fd(L.size(), L.size());
-  for (int i = 0; i < L.size(); ++i) {
-    Eigen::VectorXd xp = x, xm = x;
-    xp(i) += h;
-    xm(i) -= h;
-    fd.col(i) = (lagrangian_gradient(xp) - lagrangian_gradient(xm)) / (2 * h);
-  }
+  const Eigen::MatrixXd fd = testing_support::central_difference(lagrangian_gradient, x, 1e-5);
   EXPECT_LT(((H - fd).array().abs() / (1.0 + H.array().abs())).maxCoeff(), 1e-7);
   EXPECT_LT((H - H.transpose()).lpNorm<Eigen::Infinity>(), 1e-12 * H.lpNorm<Eigen::Infinity>());
   // The sparsity the backend declares: everything outside the limb blocks and

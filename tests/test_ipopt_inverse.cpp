@@ -20,7 +20,8 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "ipopt_inverse.hpp"
+#include "ppcm/problems/inverse_program.hpp"
+#include "ppcm/solvers/registry.hpp"
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/solvers/forward_backend.hpp"
@@ -99,7 +100,9 @@ TEST(IpoptInverse, JacobianStructureCoversEveryNonzero) {
     const Pose pose = kPoses[0];
     const InverseEquilibrium problem(m, pose, Wrench(0.3, -0.5, 0.01));
     const InverseLayout& L = problem.layout();
-    const auto structure = ipopt_inverse_jacobian_structure(L);
+    const auto objective = make_min_energy_objective();
+    const InverseProgram program(problem, *objective, 1e-9);
+    const auto& structure = program.jacobian_structure();
     const std::set<std::pair<int, int>> listed(structure.begin(), structure.end());
     EXPECT_EQ(listed.size(), structure.size());
     const int np = L.np;
@@ -148,7 +151,7 @@ TEST(IpoptInverse, EveryObjectiveConvergesAndRoundTrips) {
   NearestObjective nearest(straight_configuration(m).inputs, l);
   const auto min_energy = make_min_energy_objective();
   const auto stiff_x = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), l);
-  auto backend = make_ipopt_inverse_backend({});
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions{});
   EXPECT_EQ(backend->name(), "ipopt");
   for (const Pose& pose : kPoses) {
     SCOPED_TRACE(::testing::Message() << "pose " << pose.transpose());
@@ -197,7 +200,7 @@ TEST(IpoptInverse, NearestAgreesWithTheNewtonBackend) {
   const Inputs reference = straight_configuration(m).inputs;
   NearestObjective nearest(reference, characteristic_length(m));
   const auto min_energy = make_min_energy_objective();
-  auto ipopt = make_ipopt_inverse_backend({});
+  auto ipopt = make_inverse_backend("ipopt", InverseBackendOptions{});
   auto newton = make_inverse_backend("newton", {});
   for (const Pose& pose : kPoses) {
     SCOPED_TRACE(::testing::Message() << "pose " << pose.transpose());
@@ -226,7 +229,7 @@ TEST(IpoptInverse, NearestAgreesWithTheNewtonBackend) {
 TEST(IpoptInverse, RecoversAnAttainableTargetStiffness) {
   const Model m = default_model();
   NearestObjective home(straight_configuration(m).inputs, characteristic_length(m));
-  auto backend = make_ipopt_inverse_backend({});
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions{});
   for (const Pose& pose : kPoses) {
     SCOPED_TRACE(::testing::Message() << "near pose " << pose.transpose());
     const InverseResult near = solve_inverse(m, pose, Wrench::Zero(), home, {});
@@ -261,7 +264,7 @@ TEST(IpoptInverse, RecoversAnAttainableTargetStiffness) {
 TEST(IpoptInverse, MaxStiffnessAlongXBeatsNearest) {
   const Model m = default_model();
   const auto stiff_x = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), characteristic_length(m));
-  auto backend = make_ipopt_inverse_backend({});
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions{});
   for (const Pose& pose : kPoses) {
     SCOPED_TRACE(::testing::Message() << "pose " << pose.transpose());
     const InverseEquilibrium problem(m, pose, Wrench::Zero());
@@ -288,7 +291,7 @@ TEST(IpoptInverse, UnattainableTargetEndsAtABestPointThatMissesIt) {
   const Pose pose = kPoses[0];
   const InverseEquilibrium problem(m, pose, Wrench::Zero());
   const auto target = make_target_stiffness_objective(1e6 * Eigen::Matrix3d::Identity());
-  auto backend = make_ipopt_inverse_backend({});
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions{});
   Eigen::VectorXd y = feasible_start(m, pose);
   const SolveReport rep = backend->solve(problem, *target, &y);
   EXPECT_FALSE(rep.message.empty());
@@ -317,7 +320,7 @@ TEST(IpoptInverse, IterationLimitIsReportedAsNotConverged) {
   const auto min_energy = make_min_energy_objective();
   InverseBackendOptions o;
   o.max_iterations = 2;
-  auto backend = make_ipopt_inverse_backend(o);
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions(o));
   const Eigen::VectorXd start = feasible_start(m, pose);
   Eigen::VectorXd y = start;
   const SolveReport rep = backend->solve(problem, *min_energy, &y);
@@ -338,11 +341,11 @@ TEST(IpoptInverse, RefusesInvalidOptionsAndStartsWithAMessage) {
   InverseBackendOptions bad;
   bad.max_iterations = 0;
   Eigen::VectorXd y = Eigen::VectorXd::Zero(problem.layout().size());
-  SolveReport rep = make_ipopt_inverse_backend(bad)->solve(problem, *min_energy, &y);
+  SolveReport rep = make_inverse_backend("ipopt", InverseBackendOptions(bad))->solve(problem, *min_energy, &y);
   EXPECT_EQ(rep.status, SolveStatus::kInvalidOptions);
   EXPECT_FALSE(rep.message.empty());
   Eigen::VectorXd short_y = Eigen::VectorXd::Zero(3);
-  rep = make_ipopt_inverse_backend({})->solve(problem, *min_energy, &short_y);
+  rep = make_inverse_backend("ipopt", InverseBackendOptions{})->solve(problem, *min_energy, &short_y);
   EXPECT_EQ(rep.status, SolveStatus::kInvalidOptions);
 }
 
@@ -355,7 +358,7 @@ TEST(IpoptInverse, StopsWhenFeasibleIfAsked) {
   const auto min_energy = make_min_energy_objective();
   InverseBackendOptions o;
   o.stop_when_feasible = true;
-  auto backend = make_ipopt_inverse_backend(o);
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions(o));
   const Eigen::VectorXd start = feasible_start(m, pose);
   Eigen::VectorXd y = start;
   SolveReport rep = backend->solve(problem, *min_energy, &y);
@@ -383,7 +386,7 @@ TEST(IpoptInverse, TimesPerObjective) {
   NearestObjective home(straight_configuration(m).inputs, l);
   const auto min_energy = make_min_energy_objective();
   const auto stiff_x = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), l);
-  auto backend = make_ipopt_inverse_backend({});
+  auto backend = make_inverse_backend("ipopt", InverseBackendOptions{});
   for (const Pose& pose : kPoses) {
     const InverseEquilibrium problem(m, pose, Wrench::Zero());
     const InverseResult near = solve_inverse(m, pose, Wrench::Zero(), home, {});

@@ -12,6 +12,7 @@
 // and still exposes any wrong entry larger than 1e-7 (the smallest
 // non-zero entries here, e.g. K_J terms of a 1 N force times a 0.0125 m lever,
 // are ~1e-2).
+#include <functional>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -20,7 +21,7 @@
 
 #include <gtest/gtest.h>
 
-#include "matrices_near.hpp"
+#include "finite_differences.hpp"
 
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/limb_kinematics.hpp"
@@ -91,18 +92,8 @@ LimbKinematics kinematics(const LimbChain& chain, const VectorXd& joints) {
   return kin;
 }
 
-// Column k of a central difference of f(joints) (any fixed-size output).
-template <class F>
-MatrixXd central_difference(const F& f, const VectorXd& x, double h = kStep) {
-  const int rows = static_cast<int>(f(x).size());
-  MatrixXd D(rows, x.size());
-  for (int k = 0; k < x.size(); ++k) {
-    VectorXd xp = x, xm = x;
-    xp(k) += h;
-    xm(k) -= h;
-    D.col(k) = (f(xp) - f(xm)) / (2 * h);
-  }
-  return D;
+MatrixXd central_difference(const std::function<VectorXd(const VectorXd&)>& f, const VectorXd& x, double h = kStep) {
+  return ppcm::testing_support::central_difference(f, x, h);
 }
 
 // --- the reference configuration (MODEL.md §2, §4) ---------------------------

@@ -11,7 +11,7 @@
 
 #include <Eigen/LU>
 
-#include "../solvers/nlopt/nlopt_backend.hpp"
+#include "ppcm/solvers/registry.hpp"
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
@@ -84,7 +84,7 @@ TEST_P(NloptReaches, ThePoseAndWrenchesOfNewtonDense) {
   const SolveReport rep = make_forward_backend(name)->solve(p, &x);
   ASSERT_TRUE(rep.converged()) << rep.message;
   EXPECT_EQ(rep.solver, name);
-  EXPECT_LE(rep.residual_inf, kNloptDefaultResidualTolerance);
+  EXPECT_LE(rep.residual_inf, forward_backend("nlopt").defaults.residual_tolerance);
 
   // The answer is an equilibrium by the forward residual, recomputed here.
   ForwardData data = p.make_data();
@@ -181,7 +181,7 @@ TEST_P(NloptBackend, ReportsAnIterationLimitAsFailureWithAMessage) {
   EXPECT_FALSE(rep.converged());
   EXPECT_EQ(rep.iterations, 3);
   EXPECT_NE(rep.message.find("MAXEVAL_REACHED"), std::string::npos) << rep.message;
-  EXPECT_GT(rep.residual_inf, kNloptDefaultResidualTolerance);
+  EXPECT_GT(rep.residual_inf, forward_backend("nlopt").defaults.residual_tolerance);
   EXPECT_EQ(x, x0) << "a failed solve leaves the start";
 }
 
@@ -191,14 +191,14 @@ TEST_P(NloptBackend, HonoursAnExplicitTolerance) {
   const Eigen::VectorXd x_ref = reference_equilibrium(m, bent_inputs(), kLoad);
   const Pose start_pose = x_ref.segment<3>(p.layout().pose()) + Pose(0.005, 0.005, 0.05);
   int evaluations_at_default = 0;
-  for (const double tol : {0.0, 1e-5}) {  // 0: the shared default, replaced by 1e-8
-    ForwardBackendOptions o;
+  for (const double tol : {0.0, 1e-5}) {  // 0: the backend's own default (the registry's, 1e-8)
+    ForwardBackendOptions o = forward_backend(GetParam()).defaults;
     if (tol > 0) o.residual_tolerance = tol;
     Eigen::VectorXd x = guess_state(p, start_pose);
     const SolveReport rep = make_forward_backend(GetParam(), o)->solve(p, &x);
     ASSERT_TRUE(rep.converged()) << rep.message;
     if (tol == 0) {
-      EXPECT_LE(rep.residual_inf, kNloptDefaultResidualTolerance);
+      EXPECT_LE(rep.residual_inf, forward_backend(GetParam()).defaults.residual_tolerance);
       evaluations_at_default = rep.iterations;
     } else {
       EXPECT_LE(rep.residual_inf, tol);
@@ -212,7 +212,7 @@ TEST_P(NloptBackend, ReportsATolerancePastItsReachAsFailureNamingNloptsCode) {
   // reaches 1.6e-14, AUGLAG 4e-12 here): NLopt's fallback tests end the run.
   const ForwardEquilibrium p(default_model(), bent_inputs(), kLoad);
   const Eigen::VectorXd x_ref = reference_equilibrium(default_model(), bent_inputs(), kLoad);
-  ForwardBackendOptions o;
+  ForwardBackendOptions o = forward_backend(GetParam()).defaults;
   o.residual_tolerance = 1e-15;
   Eigen::VectorXd x = guess_state(p, x_ref.segment<3>(p.layout().pose()) + Pose(0.005, 0.005, 0.05));
   const SolveReport rep = make_forward_backend(GetParam(), o)->solve(p, &x);

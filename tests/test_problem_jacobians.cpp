@@ -14,6 +14,7 @@
 // per entry: a margin of ~50 over the largest expected error, while the
 // smallest entries that matter (K_J terms ~1 N x 0.0125 m) are 1e5 times
 // larger than the tolerance.
+#include <functional>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -22,7 +23,7 @@
 
 #include <gtest/gtest.h>
 
-#include "matrices_near.hpp"
+#include "finite_differences.hpp"
 
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/model.hpp"
@@ -48,17 +49,8 @@ constexpr int kRandomPoints = 4;
 
 using ppcm::testing_support::matrices_near;
 
-template <class F>
-MatrixXd central_difference(const F& f, const VectorXd& x, double h = kStep) {
-  const VectorXd f0 = f(x);
-  MatrixXd D(f0.size(), x.size());
-  for (int k = 0; k < x.size(); ++k) {
-    VectorXd xp = x, xm = x;
-    xp(k) += h;
-    xm(k) -= h;
-    D.col(k) = (f(xp) - f(xm)) / (2 * h);
-  }
-  return D;
+MatrixXd central_difference(const std::function<VectorXd(const VectorXd&)>& f, const VectorXd& x, double h = kStep) {
+  return ppcm::testing_support::central_difference(f, x, h);
 }
 
 struct ModelCase {

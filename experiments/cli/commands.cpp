@@ -9,10 +9,21 @@
 #include "ppcm/core/model_json.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
+#include "ppcm/solvers/registry.hpp"
 #include "ppcm/problems/inverse_objectives.hpp"
+#include "guess_file.hpp"
 #include "inverse_output.hpp"
+#include "modes_path_output.hpp"
+#include "ppcm/solvers/modes.hpp"
+#include "ppcm/solvers/path.hpp"
 
 namespace ppcm::cli {
+
+std::string choices(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : "|") + n;
+  return out;
+}
 
 Model load_model(const CommonOptions& c) {
   Model m = c.model_file.empty() ? default_model() : load_model_file(c.model_file);
@@ -26,37 +37,131 @@ int run_model(const Model& model, std::ostream& out) {
   return 0;
 }
 
-int run_forward(const Model& model, const CommonOptions& common, const ForwardArgs& a, std::ostream& out) {
-  const Inputs u = parse_vector("--inputs", a.inputs, 6);
-  check_inputs(model, u);
-  const Wrench load = a.load ? Wrench(parse_vector("--load", *a.load, 3)) : Wrench::Zero();
+void add_start_options(CLI::App* cmd, StartArgs& a) {
+  cmd->add_option("--solver", a.solver, "forward backend: " + choices(forward_backend_names()))->capture_default_str();
+  cmd->add_option("--guess-pose", a.guess_pose,
+                  "x,y,phi [m, rad]: the equilibrium at (or nearest to) this pose, instead of continuation");
+  cmd->add_option("--guess", a.guess_file,
+                  "FILE (- for stdin): restart from the equilibrium in a JSON written by forward, modes or path");
+  cmd->add_option("--bending", a.bending, "s1,s2,s3 (each +1 or -1): the stable equilibrium with this bending");
+}
+
+namespace {
+
+void check_solver(const std::string& solver) {
+  try {
+    forward_backend(solver);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--solver: ") + e.what());
+  }
+}
+
+// The start equilibrium of forward and path: continuation from home, a
+// guessed pose, a state read back, or a bending signature.
+ForwardResult start_equilibrium(const Model& model, const Inputs& u, const Wrench& load, const StartArgs& a) {
+  check_solver(a.solver);
+  if ((a.guess_pose ? 1 : 0) + (a.guess_file ? 1 : 0) > 1)
+    throw UsageError("--guess-pose and --guess choose the start two ways: give one");
   ForwardSolveOptions opt;
   opt.solver = a.solver;
   if (a.guess_pose) opt.guess_pose = Pose(parse_vector("--guess-pose", *a.guess_pose, 3));
-  {
-    const auto names = forward_backend_names();
-    if (std::find(names.begin(), names.end(), a.solver) == names.end()) {
-      std::string known;
-      for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-      throw UsageError("--solver: unknown solver '" + a.solver + "' (known: " + known + ")");
+  if (a.guess_file) opt.guess_state = read_guess_state(*a.guess_file, model);
+  const auto manipulator = make_manipulator(model);
+  if (a.bending) {
+    const Eigen::VectorXd b = parse_vector("--bending", *a.bending, 3);
+    std::array<int, 3> signs{};
+    for (int k = 0; k < 3; ++k) {
+      if (b(k) != 1 && b(k) != -1) throw UsageError("--bending takes +1 or -1 per strip (got '" + *a.bending + "')");
+      signs[k] = static_cast<int>(b(k));
     }
+    return solve_forward_with_bending(manipulator, u, load, signs, opt);
   }
-  const ForwardResult r = solve_forward(model, u, load, opt);
-  const ForwardEquilibrium problem(model, u, load);
-  const auto j = forward_json(problem, r);
+  return solve_forward(manipulator, u, load, opt);
+}
+
+Wrench parse_load(const std::optional<std::string>& text, const char* option) {
+  return text ? Wrench(parse_vector(option, *text, 3)) : Wrench::Zero();
+}
+
+}  // namespace
+
+int run_forward(const Model& model, const CommonOptions& common, const ForwardArgs& a, std::ostream& out) {
+  const Inputs u = parse_vector("--inputs", a.inputs, 6);
+  check_inputs(model, u);
+  const Wrench load = parse_load(a.load, "--load");
+  const ForwardResult r = start_equilibrium(model, u, load, a.start);
+  const auto j = forward_json(model, r);
   if (common.json) out << j.dump() << "\n";
   else out << forward_text(j);
   return r.report.converged() ? 0 : 1;
 }
 
+void add_modes_options(CLI::App* cmd, ModesArgs& a) {
+  cmd->add_option("--inputs", a.inputs, "q1,psi1,q2,psi2,q3,psi3 [m, rad]")->required();
+  cmd->add_option("--load", a.load, "fx,fy,mz on the platform origin [N, N m]");
+  cmd->add_option("--solver", a.solver,
+                  "forward backend (deflation with newton, newton-dense): " + choices(forward_backend_names()))
+      ->capture_default_str();
+}
+
+int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& a, std::ostream& out) {
+  const Inputs u = parse_vector("--inputs", a.inputs, 6);
+  check_inputs(model, u);
+  const Wrench load = parse_load(a.load, "--load");
+  check_solver(a.solver);
+  ModesOptions opt;
+  opt.solver = a.solver;
+  const ModesResult r = find_modes(model, u, load, opt);
+  const auto j = modes_json(model, r);
+  out << (common.json ? j.dump() + "\n" : modes_text(j));
+  return r.found() ? 0 : 1;
+}
+
+void add_path_options(CLI::App* cmd, PathArgs& a) {
+  cmd->add_option("--inputs", a.inputs, "U0 = q1,psi1,...: the inputs at t = 0 [m, rad]")->required();
+  cmd->add_option("--load", a.load, "F0 = fx,fy,mz at t = 0 [N, N m]");
+  cmd->add_option("--to-inputs", a.to_inputs, "U1: the inputs at t = 1 (default U0)");
+  cmd->add_option("--to-load", a.to_load, "F1: the load at t = 1 (default F0)");
+  cmd->add_option("--steps", a.steps, "nominal steps of the continuation (default 50)");
+  add_start_options(cmd, a.start);
+}
+
+int run_path(const Model& model, const CommonOptions& common, const PathArgs& a, std::ostream& out) {
+  const Inputs u0 = parse_vector("--inputs", a.inputs, 6);
+  check_inputs(model, u0);
+  const Wrench f0 = parse_load(a.load, "--load");
+  if (!a.to_inputs && !a.to_load) throw UsageError("path needs --to-inputs, --to-load or both");
+  const Inputs u1 = a.to_inputs ? Inputs(parse_vector("--to-inputs", *a.to_inputs, 6)) : u0;
+  check_inputs(model, u1);  // the limits are a box: u0 and u1 within them hold the whole segment
+  const Wrench f1 = a.to_load ? Wrench(parse_vector("--to-load", *a.to_load, 3)) : f0;
+  PathOptions opt;
+  if (a.steps) opt.steps = parse_int("--steps", *a.steps, 1, 100000);
+  const ForwardResult start = start_equilibrium(model, u0, f0, a.start);
+  if (!start.report.converged()) {
+    nlohmann::ordered_json j;
+    j["status"] = to_string(start.report.status);
+    j["message"] = "no stable start equilibrium at t = 0: " + start.report.message;
+    j["points"] = nlohmann::ordered_json::array();
+    j["events"] = nlohmann::ordered_json::array();
+    j["end"] = forward_json(model, ForwardResult{});
+    out << (common.json ? j.dump() + "\n" : j["status"].get<std::string>() + ": " + j["message"].get<std::string>() + "\n");
+    return 1;
+  }
+  const PathResult r = follow_path(make_manipulator(model), start, u1, f1, opt);
+  const auto j = path_json(model, r);
+  out << (common.json ? j.dump() + "\n" : path_text(j));
+  return r.converged() ? 0 : 1;
+}
+
 void add_inverse_options(CLI::App* cmd, InverseArgs& a) {
   cmd->add_option("--pose", a.pose, "x,y,phi [m, rad]")->required();
   cmd->add_option("--load", a.load, "fx,fy,mz [N, N m]");
-  cmd->add_option("--objective", a.objective, "nearest|min-energy|target-stiffness|max-stiffness");
+  cmd->add_option("--objective", a.objective, "what resolves the redundancy: " + choices(objective_names()))
+      ->capture_default_str();
   cmd->add_option("--target-stiffness", a.target_stiffness, "k11,...,k33 (rows)");
   cmd->add_option("--direction", a.direction, "dx,dy,dphi");
   cmd->add_option("--start-inputs", a.start_inputs, "q1,psi1,...,psi3");
-  cmd->add_option("--solver", a.solver, "backend");
+  cmd->add_option("--solver", a.solver, "inverse backend (default ipopt): " + choices(inverse_backend_names()));
 }
 
 int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& a, std::ostream& out) {
@@ -67,43 +172,37 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
     opt.start_inputs = Inputs(parse_vector("--start-inputs", *a.start_inputs, 6));
     check_inputs(model, *opt.start_inputs);
   }
-  const double length = characteristic_length(model);
-  std::unique_ptr<InverseObjective> objective;
-  if (a.objective == "nearest") {
-    objective = make_nearest_objective(opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs, length);
-  } else if (a.objective == "min-energy") {
-    objective = make_min_energy_objective();
-  } else if (a.objective == "target-stiffness") {
-    if (!a.target_stiffness) throw UsageError("--objective target-stiffness needs --target-stiffness k11,...,k33");
+  // The objective from the registry of objectives (make_objective); the
+  // flags are named here, the values are checked there.
+  ObjectiveArguments args;
+  args.reference = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
+  if (a.objective == "target-stiffness" && !a.target_stiffness)
+    throw UsageError("--objective target-stiffness needs --target-stiffness k11,...,k33");
+  if (a.objective == "max-stiffness" && !a.direction)
+    throw UsageError("--objective max-stiffness needs --direction dx,dy,dphi");
+  if (a.target_stiffness) {
     const Eigen::VectorXd k = parse_vector("--target-stiffness", *a.target_stiffness, 9);
-    const Eigen::Matrix3d K = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
-    if ((K - K.transpose()).norm() > 1e-9 * K.norm())
-      throw UsageError("--target-stiffness must be symmetric (a stiffness is); got '" + *a.target_stiffness + "'");
-    if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(K).eigenvalues().minCoeff() <= 0)
-      throw UsageError("--target-stiffness must be positive definite (a stable stiffness is); got '" +
-                       *a.target_stiffness + "'");
-    objective = make_target_stiffness_objective(K);
-  } else if (a.objective == "max-stiffness") {
-    if (!a.direction) throw UsageError("--objective max-stiffness needs --direction dx,dy,dphi");
-    const Eigen::Vector3d d = parse_vector("--direction", *a.direction, 3);
-    if (d.norm() == 0) throw UsageError("--direction must not be zero (got '" + *a.direction + "')");
-    objective = make_max_stiffness_objective(d, length);
-  } else {
-    throw UsageError("--objective: unknown objective '" + a.objective +
-                     "' (known: nearest, min-energy, target-stiffness, max-stiffness)");
+    args.target = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
   }
-  if (a.direction && a.objective != "max-stiffness") throw UsageError("--direction goes with --objective max-stiffness");
-  if (a.target_stiffness && a.objective != "target-stiffness")
-    throw UsageError("--target-stiffness goes with --objective target-stiffness");
+  if (a.direction) args.direction = Eigen::Vector3d(parse_vector("--direction", *a.direction, 3));
+  std::unique_ptr<InverseObjective> objective;
+  try {
+    objective = make_objective(a.objective, model, args);
+  } catch (const std::invalid_argument& e) {
+    std::string given;
+    if (a.target_stiffness) given += " (--target-stiffness '" + *a.target_stiffness + "')";
+    if (a.direction) given += " (--direction '" + *a.direction + "')";
+    throw UsageError("--objective " + a.objective + ": " + e.what() + given);
+  }
   if (!a.solver.empty()) {
-    const auto names = inverse_backend_names();
-    if (std::find(names.begin(), names.end(), a.solver) == names.end()) {
-      std::string known;
-      for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-      throw UsageError("--solver: unknown inverse solver '" + a.solver + "' (known: " + known + ")");
+    try {
+      if (!inverse_backend(a.solver).supports(*objective))
+        throw UsageError("--solver " + a.solver + " does not solve the objective '" + a.objective + "'");
+    } catch (const UsageError&) {
+      throw;
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--solver: ") + e.what());
     }
-    if (!make_inverse_backend(a.solver)->supports(*objective))
-      throw UsageError("--solver " + a.solver + " does not solve the objective '" + a.objective + "'");
   }
   opt.solver = a.solver;
   const InverseResult r = solve_inverse(model, pose, load, *objective, opt);

@@ -5,6 +5,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "ppcm/core/model.hpp"
 
@@ -21,11 +22,33 @@ struct CommonOptions {
   bool json = false;
 };
 
+// How a solving command chooses its start equilibrium (forward, path).
+struct StartArgs {
+  std::string solver = "newton";
+  std::optional<std::string> guess_pose;
+  std::optional<std::string> guess_file;
+  std::optional<std::string> bending;
+};
+
 struct ForwardArgs {
   std::string inputs;
   std::optional<std::string> load;
+  StartArgs start;
+};
+
+struct ModesArgs {
+  std::string inputs;
+  std::optional<std::string> load;
   std::string solver = "newton";
-  std::optional<std::string> guess_pose;
+};
+
+struct PathArgs {
+  std::string inputs;
+  std::optional<std::string> load;
+  std::optional<std::string> to_inputs;
+  std::optional<std::string> to_load;
+  std::optional<std::string> steps;
+  StartArgs start;
 };
 
 struct InverseArgs {
@@ -38,11 +61,19 @@ struct InverseArgs {
   std::string solver;
 };
 
+// "a|b|c", for the choices in --help.
+std::string choices(const std::vector<std::string>& names);
+
 // The model of --model (or the embedded default) with the overrides applied.
 Model load_model(const CommonOptions& common);
 
 int run_model(const Model& model, std::ostream& out);
+void add_start_options(CLI::App* cmd, StartArgs& args);
 int run_forward(const Model& model, const CommonOptions& common, const ForwardArgs& args, std::ostream& out);
+void add_modes_options(CLI::App* cmd, ModesArgs& args);
+int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& args, std::ostream& out);
+void add_path_options(CLI::App* cmd, PathArgs& args);
+int run_path(const Model& model, const CommonOptions& common, const PathArgs& args, std::ostream& out);
 void add_inverse_options(CLI::App* cmd, InverseArgs& args);
 int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& args, std::ostream& out);
 

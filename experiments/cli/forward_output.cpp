@@ -5,7 +5,6 @@
 #include <sstream>
 
 #include "ppcm/core/configuration.hpp"
-#include "ppcm/core/limb_kinematics.hpp"
 
 namespace ppcm::cli {
 
@@ -24,37 +23,31 @@ ojson vec(const Eigen::Ref<const Eigen::VectorXd>& v) {
 }
 }  // namespace
 
-ojson forward_json(const ForwardEquilibrium& problem, const ForwardResult& r) {
-  const bool ok = r.report.converged();
+ojson forward_json(const Model& model, const ForwardResult& r) {
   // An unstable equilibrium is still an equilibrium: report it, flagged.
-  const bool has_state = ok || r.report.status == SolveStatus::kUnstable;
-  const ForwardLayout& L = problem.layout();
+  const bool has_state = r.has_equilibrium();
+  const Discretization& d = model.discretization;
+  const ForwardLayout L{model.passive_joints_per_limb()};
   ojson j;
   j["status"] = to_string(r.report.status);
   j["message"] = r.report.message;
-  ForwardData data = problem.make_data();
-  if (has_state) problem.evaluate(r.state, nullptr, nullptr, data);
-  j["pose"] = has_state ? vec(r.state.segment<3>(L.pose())) : ojson();
+  j["pose"] = has_state ? vec(r.shape->pose) : ojson();
   ojson wrenches = ojson::array(), limbs = ojson::array(), bending = ojson::array();
   if (has_state) {
-    const Model& m = problem.model();
     for (int k = 0; k < kNumLimbs; ++k) {
-      wrenches.push_back(vec(problem.tip_wrench_about_tip(r.state, k, data)));
-      const auto pts = strip_points(problem.chain(k), data.kin[k]);
+      wrenches.push_back(vec(r.shape->tip_wrenches[k]));
       ojson angles = ojson::array(), points = ojson::array();
-      for (int i = 0; i < m.discretization.segments; ++i)
-        angles.push_back(r.state(L.theta(k) + passive_revolute_index(m.discretization, i)));
-      for (const auto& p : pts) points.push_back({p.x(), p.y()});
+      for (int i = 0; i < d.segments; ++i) angles.push_back(r.state(L.theta(k) + passive_revolute_index(d, i)));
+      for (const auto& p : r.shape->points[k]) points.push_back({p.x(), p.y()});
       ojson limb = {{"joint_angles", angles}};
-      if (m.discretization.axial_compliance) {
+      if (d.axial_compliance) {
         ojson stretch = ojson::array();
-        for (int i = 0; i < m.discretization.segments; ++i)
-          stretch.push_back(r.state(L.theta(k) + passive_revolute_index(m.discretization, i) + 1));
+        for (int i = 0; i < d.segments; ++i) stretch.push_back(r.state(L.theta(k) + passive_revolute_index(d, i) + 1));
         limb["axial_extensions"] = stretch;
       }
       limb["points"] = points;
       limbs.push_back(limb);
-      bending.push_back(bending_direction(pts));
+      bending.push_back(r.shape->bending[k]);
     }
   }
   j["tip_wrenches"] = has_state ? wrenches : ojson();
@@ -64,17 +57,18 @@ ojson forward_json(const ForwardEquilibrium& problem, const ForwardResult& r) {
   j["stability_margin"] =
       has_state && std::isfinite(r.analysis.stability_margin) ? ojson(r.analysis.stability_margin) : ojson();
   j["unique"] = has_state ? ojson(r.analysis.wrenches_unique) : ojson();
-  j["limb_order"] = limb_order(problem.inputs());
+  j["energy"] = has_state ? ojson(r.shape->energy) : ojson();
+  j["limb_order"] = limb_order(r.inputs);
   j["bending"] = has_state ? bending : ojson();
   j["solver"] = r.report.solver;
-  j["segments"] = problem.model().discretization.segments;
-  j["axial_compliance"] = problem.model().discretization.axial_compliance;
+  j["segments"] = d.segments;
+  j["axial_compliance"] = d.axial_compliance;
   j["iterations"] = r.report.iterations;
   j["continuation_steps"] = r.continuation_steps;
   j["residual_inf"] = r.report.residual_inf;
   j["solve_time_s"] = r.report.time_s;
-  j["inputs"] = vec(problem.inputs());
-  j["load"] = vec(problem.load());
+  j["inputs"] = vec(r.inputs);
+  j["load"] = vec(r.load);
   j["limbs"] = has_state ? limbs : ojson();
   return j;
 }

@@ -12,7 +12,7 @@
 
 namespace ppcm::cli {
 
-nlohmann::ordered_json forward_json(const ForwardEquilibrium& problem, const ForwardResult& result);
+nlohmann::ordered_json forward_json(const Model& model, const ForwardResult& result);
 std::string forward_text(const nlohmann::ordered_json& j);
 
 }  // namespace ppcm::cli

@@ -35,10 +35,11 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
   j["pose_error"] = equilibrium ? ojson({r.pose_error(0), r.pose_error(1), r.pose_error(2)}) : ojson();
   // The equilibrium at the inputs: every key of `forward`, except that its
   // status and message are the inverse problem's.
-  const ForwardEquilibrium problem(model, r.inputs, load);
   ForwardResult shown = r.equilibrium;
   if (!equilibrium) shown.report.status = SolveStatus::kNumericalFailure;
-  const ojson forward = forward_json(problem, shown);
+  shown.inputs = r.inputs;
+  shown.load = load;
+  const ojson forward = forward_json(model, shown);
   for (const auto& [key, value] : forward.items())
     if (key != "status" && key != "message" && !j.contains(key)) j[key] = value;
   return j;

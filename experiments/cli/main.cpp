@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/core/model_json.hpp"
+#include "ppcm/solvers/registry.hpp"
 
 int main(int argc, char** argv) {
   using namespace ppcm::cli;
@@ -33,11 +34,19 @@ int main(int argc, char** argv) {
   add_common(forward_cmd);
   forward_cmd->add_option("--inputs", fwd.inputs, "q1,psi1,q2,psi2,q3,psi3 [m, rad]")->required();
   forward_cmd->add_option("--load", fwd.load, "fx,fy,mz on the platform origin [N, N m]");
-  forward_cmd->add_option("--solver", fwd.solver, "newton|newton-dense|ceres|ipopt|nlopt");
-  forward_cmd->add_option("--guess-pose", fwd.guess_pose, "x,y,phi to start from instead of continuation");
+  add_start_options(forward_cmd, fwd.start);
   CLI::App* inverse_cmd = app.add_subcommand("inverse", "inputs for a given pose and load");
   add_common(inverse_cmd);
   add_inverse_options(inverse_cmd, inv);
+  ModesArgs modes_args;
+  CLI::App* modes_cmd = app.add_subcommand("modes", "every equilibrium found at given inputs and load (working modes)");
+  add_common(modes_cmd);
+  add_modes_options(modes_cmd, modes_args);
+  PathArgs path_args;
+  CLI::App* path_cmd =
+      app.add_subcommand("path", "quasi-static path in inputs and/or load: points, folds, branch points, snaps");
+  add_common(path_cmd);
+  add_path_options(path_cmd, path_args);
 
   try {
     app.parse(argc, argv);
@@ -55,6 +64,8 @@ int main(int argc, char** argv) {
     if (model_cmd->parsed()) return run_model(model, std::cout);
     if (forward_cmd->parsed()) return run_forward(model, common, fwd, std::cout);
     if (inverse_cmd->parsed()) return run_inverse(model, common, inv, std::cout);
+    if (modes_cmd->parsed()) return run_modes(model, common, modes_args, std::cout);
+    if (path_cmd->parsed()) return run_path(model, common, path_args, std::cout);
   } catch (const UsageError& e) {
     std::cerr << "ppcm: " << e.what() << "\n";
     return 2;

@@ -6,15 +6,18 @@
 
 namespace ppcm {
 
-EnergyEquilibrium::EnergyEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load)
-    : model_(model), inputs_(inputs), load_(load) {
-  for (int j = 0; j < kNumLimbs; ++j) chains_[j] = make_limb_chain(model_, j);
-  layout_.np = model_.passive_joints_per_limb();
+EnergyEquilibrium::EnergyEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Inputs& inputs,
+                                     const Wrench& load)
+    : manipulator_(std::move(manipulator)), inputs_(inputs), load_(load) {
+  layout_.np = manipulator_->passive_joints_per_limb;
 }
+
+EnergyEquilibrium::EnergyEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load)
+    : EnergyEquilibrium(make_manipulator(model), inputs, load) {}
 
 EnergyData EnergyEquilibrium::make_data() const {
   EnergyData d;
-  const int m = chains_[0].num_joints();
+  const int m = chain(0).num_joints();
   for (int j = 0; j < kNumLimbs; ++j) {
     d.joints[j].resize(m);
     d.kin[j].resize(m);
@@ -29,7 +32,7 @@ double EnergyEquilibrium::energy(const Eigen::VectorXd& x) const {
   double e = -load_.dot(x.segment<3>(layout_.pose()));
   for (int j = 0; j < kNumLimbs; ++j) {
     const auto th = x.segment(layout_.theta(j), layout_.np);
-    e += 0.5 * th.dot(chains_[j].passive_stiffness.cwiseProduct(th));
+    e += 0.5 * th.dot(chain(j).passive_stiffness.cwiseProduct(th));
   }
   return e;
 }
@@ -38,7 +41,7 @@ void EnergyEquilibrium::energy_gradient(const Eigen::VectorXd& x, Eigen::VectorX
   g->resize(layout_.size());
   for (int j = 0; j < kNumLimbs; ++j)
     g->segment(layout_.theta(j), layout_.np) =
-        chains_[j].passive_stiffness.cwiseProduct(x.segment(layout_.theta(j), layout_.np));
+        chain(j).passive_stiffness.cwiseProduct(x.segment(layout_.theta(j), layout_.np));
   g->segment<3>(layout_.pose()) = -load_;
 }
 
@@ -53,11 +56,11 @@ bool EnergyEquilibrium::evaluate_constraints(const Eigen::VectorXd& x, Eigen::Ve
     d.joints[j](0) = prismatic_input(inputs_, j);
     d.joints[j](1) = revolute_input(inputs_, j);
     d.joints[j].tail(np) = x.segment(layout_.theta(j), np);
-    limb_forward_kinematics(chains_[j], d.joints[j], &d.kin[j]);
-    const se2::Vec2 Ra = R * model_.attachments[j];
+    limb_forward_kinematics(chain(j), d.joints[j], &d.kin[j]);
+    const se2::Vec2 Ra = R * model().attachments[j];
     if (c) {
       c->segment<2>(3 * j) = d.kin[j].tip.t - pose.head<2>() - Ra;
-      (*c)(3 * j + 2) = d.kin[j].tip.angle - pose(2) - M_PI / 2 - model_.clamp_angles[j];
+      (*c)(3 * j + 2) = d.kin[j].tip.angle - pose(2) - M_PI / 2 - model().clamp_angles[j];
     }
     limb_tip_point_jacobian(d.kin[j], d.tip_jacobian);
     d.A_theta[j].topRows<2>() = d.tip_jacobian.rightCols(np);
@@ -82,7 +85,7 @@ void EnergyEquilibrium::hessian_limb_block(int j, const Eigen::Vector3d& lambda_
   const int np = layout_.np;
   limb_tip_force_hessian(d.kin[j], lambda_j.head<2>(), d.scratch);
   H = -d.scratch.bottomRightCorner(np, np);
-  H.diagonal() += sigma * chains_[j].passive_stiffness;
+  H.diagonal() += sigma * chain(j).passive_stiffness;
 }
 
 Eigen::Matrix3d EnergyEquilibrium::hessian_pose_block(const Eigen::VectorXd& x,
@@ -91,7 +94,7 @@ Eigen::Matrix3d EnergyEquilibrium::hessian_pose_block(const Eigen::VectorXd& x,
   const double phi = x(layout_.pose() + 2);
   const Eigen::Matrix2d R = Eigen::Rotation2Dd(phi).toRotationMatrix();
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (int j = 0; j < kNumLimbs; ++j) H(2, 2) -= lambda.segment<2>(3 * j).dot(R * model_.attachments[j]);
+  for (int j = 0; j < kNumLimbs; ++j) H(2, 2) -= lambda.segment<2>(3 * j).dot(R * model().attachments[j]);
   return H;
 }
 

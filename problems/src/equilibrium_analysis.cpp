@@ -1,5 +1,7 @@
 #include "ppcm/problems/equilibrium_analysis.hpp"
 
+#include "ppcm/problems/state_conversion.hpp"
+
 #include <algorithm>
 #include <limits>
 #include <vector>
@@ -97,6 +99,15 @@ EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const 
   out.stability_margin = margin;
   out.stable = limbs_regular && margin > 0;
   return out;
+}
+
+EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x) {
+  EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
+  return analyze_equilibrium(energy, energy_variables(problem, x), tip_multipliers(problem, x));
+}
+
+EquilibriumAnalysis analyze_inverse_point(const InverseEquilibrium& problem, const Eigen::VectorXd& y) {
+  return analyze_forward_state(problem.forward_at(problem.inputs_of(y)), problem.forward_state_of(y));
 }
 
 }  // namespace ppcm

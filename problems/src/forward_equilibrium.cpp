@@ -20,25 +20,40 @@ Eigen::Matrix3d platform_twist_jacobian(const Pose& pose) {
   return T;
 }
 
-ForwardEquilibrium::ForwardEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load)
-    : model_(model), inputs_(inputs), load_(load) {
-  for (int j = 0; j < kNumLimbs; ++j) chains_[j] = make_limb_chain(model_, j);
-  layout_.np = model_.passive_joints_per_limb();
+ForwardEquilibrium::ForwardEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Inputs& inputs,
+                                       const Wrench& load)
+    : manipulator_(std::move(manipulator)), inputs_(inputs), load_(load) {
+  layout_.np = manipulator_->passive_joints_per_limb;
 }
+
+ForwardEquilibrium::ForwardEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load)
+    : ForwardEquilibrium(make_manipulator(model), inputs, load) {}
 
 ForwardData ForwardEquilibrium::make_data() const {
   ForwardData d;
-  const int m = chains_[0].num_joints();
+  const int m = chain(0).num_joints();
   for (int j = 0; j < kNumLimbs; ++j) {
     d.joints[j].resize(m);
     d.kin[j].resize(m);
   }
   d.K_J.resize(m, m);
+  d.inverse_x.resize(layout_.size());
+  d.inverse_J_x.resize(layout_.size(), layout_.size());
+  d.inverse_J_u.resize(layout_.size(), 6);
   return d;
 }
 
 Eigen::Vector3d ForwardEquilibrium::spatial_load(const Pose& pose) const {
   return {load_(0), load_(1), pose(0) * load_(1) - pose(1) * load_(0) + load_(2)};
+}
+
+Eigen::MatrixXd ForwardEquilibrium::load_jacobian(const Eigen::VectorXd& x) const {
+  // spatial_load = (fx, fy, x fy - y fx + mz) at the pose (x, y, phi).
+  const Pose pose = x.segment<3>(layout_.pose());
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(layout_.size(), 3);
+  if (held_pose_) return J;  // the platform rows are pose - held: no load in them
+  J.block<3, 3>(layout_.platform_row(), 0) << 1, 0, 0, 0, 1, 0, -pose(1), pose(0), 1;
+  return J;
 }
 
 bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd& x, Eigen::VectorXd* residual,
@@ -59,13 +74,13 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
   if (jacobian) jacobian->setZero(L.size(), L.size());
   if (input_jacobian) input_jacobian->setZero(L.size(), 6);
   for (int j = 0; j < kNumLimbs; ++j) {
-    const LimbChain& chain = chains_[j];
+    const LimbChain& chain = manipulator_->chains[j];
     d.joints[j](0) = prismatic_input(inputs, j);
     d.joints[j](1) = revolute_input(inputs, j);
     d.joints[j].tail(np) = x.segment(L.theta(j), np);
     limb_forward_kinematics(chain, d.joints[j], &d.kin[j]);
 
-    const SE2 E = se2::compose(d.kin[j].tip, se2::inverse(clamp_frame(model_, j, pose)));
+    const SE2 E = se2::compose(d.kin[j].tip, se2::inverse(clamp_frame(model(), j, pose)));
     Eigen::Matrix3d J_c_E;
     d.closure[j] = se2::log(E, &J_c_E);
     d.J_closure_tip[j] = J_c_E * se2::adjoint(se2::inverse(E));  // left perturbation of g_tip
@@ -97,6 +112,14 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
           d.J_closure_tip[j] * d.kin[j].spatial_jacobian.leftCols<na>();
       input_jacobian->block(L.joint_row(j), 2 * j, np, na) = -d.K_J.bottomLeftCorner(np, na);
     }
+  }
+  if (held_pose_) {
+    if (residual) residual->segment<3>(L.platform_row()) = pose - *held_pose_;
+    if (jacobian) {
+      jacobian->block(L.platform_row(), L.wrench(0), 3, 9).setZero();
+      jacobian->block<3, 3>(L.platform_row(), L.pose()).setIdentity();
+    }
+    return residual == nullptr || residual->allFinite();
   }
   if (residual) residual->segment<3>(L.platform_row()) = platform;
   if (jacobian) jacobian->block<3, 3>(L.platform_row(), L.pose()) = d.J_load_pose;

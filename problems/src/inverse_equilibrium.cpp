@@ -4,14 +4,17 @@
 
 namespace ppcm {
 
-InverseEquilibrium::InverseEquilibrium(const Model& model, const Pose& pose, const Wrench& load)
-    : forward_(model, Inputs::Zero(), load), pose_(pose) {
-  layout_.np = model.passive_joints_per_limb();
-  x_ = forward_.straight_state(pose);
+InverseEquilibrium::InverseEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Pose& pose,
+                                       const Wrench& load)
+    : forward_(std::move(manipulator), Inputs::Zero(), load), pose_(pose) {
+  layout_.np = forward_.layout().np;
 }
 
+InverseEquilibrium::InverseEquilibrium(const Model& model, const Pose& pose, const Wrench& load)
+    : InverseEquilibrium(make_manipulator(model), pose, load) {}
+
 ForwardEquilibrium InverseEquilibrium::forward_at(const Inputs& u) const {
-  return ForwardEquilibrium(forward_.model(), u, forward_.load());
+  return ForwardEquilibrium(forward_.manipulator(), u, forward_.load());
 }
 
 Eigen::VectorXd InverseEquilibrium::forward_state_of(const Eigen::VectorXd& y) const {
@@ -33,13 +36,15 @@ bool InverseEquilibrium::evaluate(const Eigen::VectorXd& y, Eigen::VectorXd* c, 
   // The forward layout is (theta, F, pose) and the inverse one (u, theta, F):
   // the same residual, with the pose columns dropped and the input ones added.
   const int nz = 3 * layout_.np + 9;
-  x_.head(nz) = y.segment(6, nz);
-  x_.tail<3>() = pose_;
-  if (!forward_.evaluate_at(y.head<6>(), x_, c, J ? &J_x_ : nullptr, J ? &J_u_ : nullptr, data)) return false;
+  Eigen::VectorXd& x = data.inverse_x;
+  x.head(nz) = y.segment(6, nz);
+  x.tail<3>() = pose_;
+  if (!forward_.evaluate_at(y.head<6>(), x, c, J ? &data.inverse_J_x : nullptr, J ? &data.inverse_J_u : nullptr, data))
+    return false;
   if (J) {
     J->resize(layout_.num_constraints(), layout_.size());
-    J->leftCols<6>() = J_u_;
-    J->rightCols(nz) = J_x_.leftCols(nz);
+    J->leftCols<6>() = data.inverse_J_u;
+    J->rightCols(nz) = data.inverse_J_x.leftCols(nz);
   }
   return true;
 }

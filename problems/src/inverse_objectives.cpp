@@ -1,5 +1,10 @@
 #include "ppcm/problems/inverse_objectives.hpp"
 
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
@@ -13,17 +18,29 @@ double characteristic_length(const Model& m) {
   return l;
 }
 
-NearestObjective::NearestObjective(const Inputs& reference, double length) : reference_(reference) {
-  for (int i = 0; i < 6; ++i) weights_(i) = i % 2 == 0 ? 1.0 / (length * length) : 1.0;
+NearestObjective::NearestObjective(const Inputs& reference, double length) {
+  distance_.reference = reference;
+  for (int i = 0; i < 6; ++i) distance_.weights(i) = i % 2 == 0 ? 1.0 / (length * length) : 1.0;
 }
 
 bool NearestObjective::evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v,
                                 Eigen::VectorXd* g) const {
-  const Inputs d = y.head<6>() - reference_;
-  *v = 0.5 * d.dot(weights_.cwiseProduct(d));
+  const Inputs d = y.head<6>() - reference();
+  *v = 0.5 * d.dot(weights().cwiseProduct(d));
   if (g) {
     g->setZero(p.layout().size());
-    g->head<6>() = weights_.cwiseProduct(d);
+    g->head<6>() = weights().cwiseProduct(d);
+  }
+  return true;
+}
+
+bool NearestObjective::residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
+                                 Eigen::MatrixXd* J) const {
+  const Inputs sqrt_w = weights().cwiseSqrt();
+  *r = sqrt_w.cwiseProduct(y.head<6>() - reference());
+  if (J) {
+    J->setZero(6, p.layout().size());
+    J->leftCols<6>() = sqrt_w.asDiagonal();
   }
   return true;
 }
@@ -45,35 +62,82 @@ class MinEnergyObjective final : public InverseObjective {
     }
     return true;
   }
+  ObjectiveForms forms() const override { return kValueAndGradient | kLeastSquares; }
+  int num_residuals(const InverseLayout& L) const override { return 3 * L.np; }
+  // sqrt(k_p) theta, limb by limb.
+  bool residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
+                 Eigen::MatrixXd* J) const override {
+    const InverseLayout& L = p.layout();
+    r->resize(3 * L.np);
+    if (J) J->setZero(3 * L.np, L.size());
+    for (int j = 0; j < kNumLimbs; ++j) {
+      const Eigen::VectorXd sqrt_k = p.forward().chain(j).passive_stiffness.cwiseSqrt();
+      r->segment(j * L.np, L.np) = sqrt_k.cwiseProduct(y.segment(L.theta(j), L.np));
+      if (J) J->block(j * L.np, L.theta(j), L.np, L.np) = sqrt_k.asDiagonal();
+    }
+    return true;
+  }
 };
 
 Eigen::Matrix3d stiffness_scaling(double length) { return Eigen::Vector3d(1, 1, 1 / length).asDiagonal(); }
 
-// The compliance at y, refused where it is not positive definite: there the
-// equilibrium is unstable (or C is singular) and a stiffness objective would
-// lead the optimiser off into unstable states, where the compliance goes
-// negative and keeps "improving".
-bool positive_compliance(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C) {
-  if (!compliance_sensitivity(p, y, C, nullptr, nullptr)) return false;
-  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (*C + C->transpose()), Eigen::EigenvaluesOnly)
-             .eigenvalues()
-             .minCoeff() > 0;
+const double kSqrt2 = std::sqrt(2.0);
+
+// The compliance at y and its Cholesky factor, refused where it is not
+// positive definite: there the equilibrium is unstable (or C is singular)
+// and a stiffness objective would lead the optimiser off into unstable
+// states, where the compliance goes negative and keeps "improving". The test
+// is the factorisation itself (every pivot > 0), so that max-stiffness's
+// least-squares form, which needs the factor, refuses exactly where its
+// value does.
+bool positive_compliance(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                         Eigen::LLT<Eigen::Matrix3d>* llt) {
+  if (!compliance_sensitivity(p, y, C, nullptr, nullptr)) return false;  // C comes symmetric
+  llt->compute(*C);
+  return llt->info() == Eigen::Success;
+}
+
+// dC/dy, 9 x layout.size(), row a + 3b (vec(C), column-major) = dC_ab/dy:
+// the six distinct entries from compliance_sensitivity with the symmetric
+// unit weights (e_a e_b^T + e_b e_a^T)/2, each copied to its mirror row.
+// Then d<G, C>/dy = vec(G)^T D for any G. False where compliance_sensitivity is.
+bool compliance_jacobian(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::MatrixXd* D) {
+  D->resize(9, p.layout().size());
+  Eigen::Matrix3d C;
+  Eigen::VectorXd g;
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b) {
+      Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+      G(a, b) += 0.5;
+      G(b, a) += 0.5;
+      if (!compliance_sensitivity(p, y, &C, &G, &g)) return false;
+      D->row(a + 3 * b) = g.transpose();
+      D->row(b + 3 * a) = g.transpose();
+    }
+  return true;
 }
 
 class TargetStiffnessObjective final : public InverseObjective {
  public:
-  explicit TargetStiffnessObjective(const Eigen::Matrix3d& target) {
+  TargetStiffnessObjective(const Eigen::Matrix3d& target, double tolerance) : tolerance_(tolerance) {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (target + target.transpose()));
     T_ = eig.eigenvectors() * eig.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
   }
   std::string name() const override { return "target-stiffness"; }
   bool uses_stiffness() const override { return true; }
+  bool met(double value, std::string* why) const override {
+    if (value <= tolerance_ * tolerance_) return true;
+    if (why) {
+      std::ostringstream os;
+      os << "the target stiffness is not attainable here: the best relative error is " << std::sqrt(value)
+         << " (tolerance " << tolerance_ << ")";
+      *why = os.str();
+    }
+    return false;
+  }
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
-    Eigen::Matrix3d C;
-    if (!positive_compliance(p, y, &C)) return false;
-    Eigen::FullPivLU<Eigen::Matrix3d> lu(C);
-    if (!lu.isInvertible()) return false;
-    const Eigen::Matrix3d K = lu.inverse();
+    Eigen::Matrix3d C, K;
+    if (!stiffness(p, y, &C, &K)) return false;
     const Eigen::Matrix3d E = T_ * K * T_ - Eigen::Matrix3d::Identity();
     *v = E.squaredNorm();
     if (g) {
@@ -84,9 +148,44 @@ class TargetStiffnessObjective final : public InverseObjective {
     }
     return true;
   }
+  ObjectiveForms forms() const override { return kValueAndGradient | kLeastSquares; }
+  int num_residuals(const InverseLayout&) const override { return 9; }
+  // r = sqrt(2) vec(T K T - I); d r_ab = -sqrt(2) (T K dC K T)_ab, i.e.
+  // vec(dr) = -sqrt(2) ((K T)^T kron (T K)) vec(dC).
+  bool residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
+                 Eigen::MatrixXd* J) const override {
+    Eigen::Matrix3d C, K;
+    if (!stiffness(p, y, &C, &K)) return false;
+    r->resize(9);
+    Eigen::Map<Eigen::Matrix3d>(r->data()) = kSqrt2 * (T_ * K * T_ - Eigen::Matrix3d::Identity());
+    if (J) {
+      Eigen::MatrixXd D;
+      if (!compliance_jacobian(p, y, &D)) return false;
+      const Eigen::Matrix3d P = T_ * K, Q = K * T_;
+      Eigen::Matrix<double, 9, 9> A;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          for (int c = 0; c < 3; ++c)
+            for (int d = 0; d < 3; ++d) A(a + 3 * b, c + 3 * d) = -kSqrt2 * P(a, c) * Q(d, b);
+      J->noalias() = A * D;
+    }
+    return true;
+  }
 
  private:
+  // K = C^-1 at y; false where evaluate() refuses.
+  static bool stiffness(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                        Eigen::Matrix3d* K) {
+    Eigen::LLT<Eigen::Matrix3d> llt;
+    if (!positive_compliance(p, y, C, &llt)) return false;
+    Eigen::FullPivLU<Eigen::Matrix3d> lu(*C);
+    if (!lu.isInvertible()) return false;
+    *K = lu.inverse();
+    return true;
+  }
+
   Eigen::Matrix3d T_;  // K_t^-1/2
+  double tolerance_;
 };
 
 class MaxStiffnessObjective final : public InverseObjective {
@@ -100,10 +199,37 @@ class MaxStiffnessObjective final : public InverseObjective {
   bool uses_stiffness() const override { return true; }
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
     Eigen::Matrix3d C;
+    Eigen::LLT<Eigen::Matrix3d> llt;
     const Eigen::Matrix3d G = e_ * e_.transpose();
-    if (!positive_compliance(p, y, &C)) return false;
+    if (!positive_compliance(p, y, &C, &llt)) return false;
     if (g && !compliance_sensitivity(p, y, &C, &G, g)) return false;
     *v = e_.dot(C * e_);
+    return true;
+  }
+  ObjectiveForms forms() const override { return kValueAndGradient | kLeastSquares; }
+  int num_residuals(const InverseLayout&) const override { return 3; }
+  // C = L L^T, r = sqrt(2) L^T e; dL = L Phi(L^-1 dC L^-T) (Phi: the lower
+  // triangle, half the diagonal), so dr = sqrt(2) Phi(L^-1 dC L^-T)^T L^T e.
+  bool residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
+                 Eigen::MatrixXd* J) const override {
+    Eigen::Matrix3d C;
+    Eigen::LLT<Eigen::Matrix3d> llt;
+    if (!positive_compliance(p, y, &C, &llt)) return false;
+    const Eigen::Matrix3d L = llt.matrixL();
+    const Eigen::Vector3d w = L.transpose() * e_;
+    *r = kSqrt2 * w;
+    if (J) {
+      Eigen::MatrixXd D;
+      if (!compliance_jacobian(p, y, &D)) return false;
+      const Eigen::Matrix3d L_inv = L.triangularView<Eigen::Lower>().solve(Eigen::Matrix3d::Identity());
+      J->resize(3, D.cols());
+      for (int k = 0; k < D.cols(); ++k) {
+        const Eigen::Matrix3d X = L_inv * Eigen::Map<const Eigen::Matrix3d>(D.col(k).data()) * L_inv.transpose();
+        Eigen::Matrix3d Phi = X.triangularView<Eigen::StrictlyLower>();
+        Phi.diagonal() = 0.5 * X.diagonal();
+        J->col(k) = kSqrt2 * Phi.transpose() * w;
+      }
+    }
     return true;
   }
 
@@ -117,11 +243,54 @@ std::unique_ptr<InverseObjective> make_nearest_objective(const Inputs& reference
   return std::make_unique<NearestObjective>(reference, length);
 }
 std::unique_ptr<InverseObjective> make_min_energy_objective() { return std::make_unique<MinEnergyObjective>(); }
-std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target) {
-  return std::make_unique<TargetStiffnessObjective>(target);
+std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target, double tolerance) {
+  return std::make_unique<TargetStiffnessObjective>(target, tolerance);
 }
 std::unique_ptr<InverseObjective> make_max_stiffness_objective(const Eigen::Vector3d& direction, double length) {
   return std::make_unique<MaxStiffnessObjective>(direction, length);
+}
+
+std::vector<std::string> objective_names() { return {"nearest", "min-energy", "target-stiffness", "max-stiffness"}; }
+
+std::unique_ptr<InverseObjective> make_objective(const std::string& name, const Model& model,
+                                                 const ObjectiveArguments& a) {
+  const auto refuse_other = [&](bool given, const char* what, const char* owner) {
+    if (given && name != owner)
+      throw std::invalid_argument(std::string("the ") + what + " goes with the objective '" + owner + "', not '" +
+                                  name + "'");
+  };
+  refuse_other(a.target.has_value(), "target stiffness", "target-stiffness");
+  refuse_other(a.direction.has_value(), "direction", "max-stiffness");
+  const double length = characteristic_length(model);
+  if (name == "nearest") {
+    if (!a.reference) throw std::invalid_argument("the objective 'nearest' needs reference inputs");
+    return make_nearest_objective(*a.reference, length);
+  }
+  if (name == "min-energy") return make_min_energy_objective();
+  if (name == "target-stiffness") {
+    if (!a.target) throw std::invalid_argument("the objective 'target-stiffness' needs a target stiffness");
+    const Eigen::Matrix3d& K = *a.target;
+    if (!K.allFinite()) throw std::invalid_argument("the target stiffness is not finite");
+    if ((K - K.transpose()).norm() > 1e-9 * K.norm())
+      throw std::invalid_argument("the target stiffness must be symmetric (a stiffness is)");
+    if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(K).eigenvalues().minCoeff() <= 0)
+      throw std::invalid_argument("the target stiffness must be positive definite (a stable stiffness is)");
+    if (!(a.stiffness_tolerance > 0)) {
+      std::ostringstream os;
+      os << "the stiffness tolerance must be > 0 (got " << a.stiffness_tolerance << ")";
+      throw std::invalid_argument(os.str());
+    }
+    return make_target_stiffness_objective(K, a.stiffness_tolerance);
+  }
+  if (name == "max-stiffness") {
+    if (!a.direction) throw std::invalid_argument("the objective 'max-stiffness' needs a direction");
+    if (!a.direction->allFinite() || a.direction->norm() == 0)
+      throw std::invalid_argument("the direction must be finite and not zero");
+    return make_max_stiffness_objective(*a.direction, length);
+  }
+  std::string known;
+  for (const auto& n : objective_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown objective '" + name + "' (known: " + known + ")");
 }
 
 }  // namespace ppcm

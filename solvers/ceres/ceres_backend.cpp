@@ -1,4 +1,4 @@
-#include "ceres_backend.hpp"
+#include "ppcm/solvers/ceres/ceres_backends.hpp"
 
 #include <array>
 #include <chrono>
@@ -104,20 +104,11 @@ class CeresForwardBackend final : public ForwardBackend {
   std::string name() const override { return numeric_ ? "ceres-numeric" : "ceres"; }
 
   SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
-    const auto t0 = Clock::now();
-    SolveReport rep;
-    rep.solver = name();
-    const ReportCloser finish(rep, t0);
+    // Said in ppcm's words: Ceres would reject a bad start with a dump of the block.
+    SolveGuard finish(name());
+    if (!finish.open(options_, *x, problem.layout().size())) return finish.report();
+    SolveReport& rep = finish.report();
     const double tolerance = options_.residual_tolerance;
-    {
-      std::ostringstream why;
-      if (std::string bad; !options_.validate(&bad)) why << bad;
-      else if (x->size() != problem.layout().size())
-        why << "the start state has " << x->size() << " entries, the forward layout " << problem.layout().size();
-      if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());
-    }
-    // Said here in ppcm's words: Ceres would reject the start with a dump of the block.
-    if (!x->allFinite()) return finish(SolveStatus::kNumericalFailure, "the start state is not finite");
 
     const BlockSlices blocks = forward_blocks(problem.layout());
     ceres::Problem least_squares;  // owns the cost function

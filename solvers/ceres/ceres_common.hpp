@@ -1,8 +1,9 @@
 // Private to solvers/ceres/ (included by its .cpp files only, so Ceres'
 // headers stay inside the backend): what the forward and inverse Ceres
 // backends share. The named variable blocks as Ceres parameter blocks, a
-// dense Jacobian sliced into Ceres' per-block jacobians, the solver set-up
-// and the callback that records the history on the exact residual.
+// dense Jacobian sliced into Ceres' per-block jacobians, a dense residual
+// function as one cost function, the solver set-up and the callback that
+// records the history on the exact residual.
 #pragma once
 
 #include <array>
@@ -41,6 +42,42 @@ inline void scatter_jacobian(const BlockSlices& b, const Eigen::MatrixXd& J, dou
     if (jacobians[k])
       Eigen::Map<RowMajorMatrix>(jacobians[k], J.rows(), b.size[k]) = scale * J.middleCols(b.offset[k], b.size[k]);
 }
+
+// A dense residual function of the whole state x (gathered from the seven
+// blocks), times a scale set between solves, as one Ceres cost function: f
+// fills r and, if J is not null, dr/dx (rows x x.size()); false where it
+// cannot be evaluated (Ceres then rejects the step). Ceres calls it from one
+// thread (num_threads = 1), hence the mutable workspace.
+class DenseCost final : public ceres::CostFunction {
+ public:
+  using Function = std::function<bool(const Eigen::VectorXd& x, Eigen::VectorXd* r, Eigen::MatrixXd* J)>;
+  DenseCost(const BlockSlices& blocks, int num_residuals, Function f)
+      : blocks_(blocks), f_(std::move(f)) {
+    set_num_residuals(num_residuals);
+    int size = 0;  // the blocks partition x
+    for (int k = 0; k < kNumBlocks; ++k) {
+      mutable_parameter_block_sizes()->push_back(blocks.size[k]);
+      size += blocks.size[k];
+    }
+    x_.resize(size);
+  }
+  void set_scale(double s) { scale_ = s; }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    gather_blocks(blocks_, parameters, &x_);
+    if (!f_(x_, &r_, jacobians ? &J_ : nullptr) || r_.size() != num_residuals() || !r_.allFinite()) return false;
+    Eigen::Map<Eigen::VectorXd>(residuals, r_.size()) = scale_ * r_;
+    if (jacobians) scatter_jacobian(blocks_, J_, scale_, jacobians);
+    return true;
+  }
+
+ private:
+  BlockSlices blocks_;
+  Function f_;
+  mutable Eigen::VectorXd x_, r_;
+  mutable Eigen::MatrixXd J_;
+  double scale_ = 1.0;
+};
 
 // Pointers into x, one per block: Ceres works on x in place.
 inline std::vector<double*> block_pointers(const BlockSlices& b, Eigen::VectorXd* x) {

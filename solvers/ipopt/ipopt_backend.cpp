@@ -1,4 +1,4 @@
-#include "ipopt_backend.hpp"
+#include "ppcm/solvers/ipopt/ipopt_backends.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -266,18 +266,13 @@ class IpoptBackend final : public ForwardBackend {
   // instead would slow convergence where s^2 ~ delta_c (near, not at, the
   // straight configuration).
   SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
-    const auto t0 = std::chrono::steady_clock::now();
-    SolveReport rep;
-    rep.solver = name();
-    const ReportCloser finish(rep, t0);
+    SolveGuard finish(name());
+    if (!finish.open(options_, *x, problem.layout().size())) return finish.report();
+    SolveReport& rep = finish.report();
     std::ostringstream os;
-    if (std::string bad; !options_.validate(&bad)) os << bad;
-    if (!os.str().empty()) return finish(SolveStatus::kInvalidOptions, os.str());
-    if (x->size() != problem.layout().size() || !x->allFinite())
-      return finish(SolveStatus::kNumericalFailure, "the start state is not a finite state of this problem");
     if (!initialize()) return finish(SolveStatus::kInvalidOptions, "Ipopt refused the options");
 
-    const EnergyEquilibrium energy(problem.model(), problem.inputs(), problem.load());
+    const EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
     // The multipliers start from the incoming wrenches, zero for a guess or
     // the straight state: Ipopt's own least-squares estimate at a bowed
     // straight state is the self-stress that holds the bow (the strips'

@@ -4,11 +4,15 @@
 // ppcm's terms.
 #pragma once
 
+#include <cstddef>
 #include <mutex>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include <IpIpoptApplication.hpp>
 #include <IpOptionsList.hpp>
+#include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
 #include "ppcm/solvers/solve_report.hpp"
@@ -33,6 +37,17 @@ inline bool initialize_without_option_file(Ipopt::IpoptApplication& app) {
   return app.Initialize(no_option_file) == Ipopt::Solve_Succeeded;
 }
 
+// A silent application with the options set(OptionsList&, args...) sets,
+// initialised without an option file; null if Ipopt refuses any of them.
+template <typename SetOptions, typename... Args>
+Ipopt::SmartPtr<Ipopt::IpoptApplication> configured_application(SetOptions&& set, Args&&... args) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new_silent_application();
+  if (!Ipopt::IsValid(app) || !set(*app->Options(), std::forward<Args>(args)...) ||
+      !initialize_without_option_file(*app))
+    return nullptr;
+  return app;
+}
+
 // OptimizeTNLP, one at a time in the process: Debian's Ipopt factorises with
 // MUMPS, which keeps global state. The mutex is a function-local static of an
 // inline function, hence one for every backend in the program.
@@ -41,6 +56,16 @@ inline Ipopt::ApplicationReturnStatus optimize_serialised(Ipopt::IpoptApplicatio
   static std::mutex ipopt_mutex;
   std::lock_guard<std::mutex> lock(ipopt_mutex);
   return app.OptimizeTNLP(tnlp);
+}
+
+// A bound Ipopt does not see (beyond nlp_lower/upper_bound_inf = -/+1e19).
+inline constexpr double kNoBound = 2e19;
+
+// Ipopt's iteration count of the application's last solve; `fallback` where
+// it kept no statistics.
+inline int iteration_count(Ipopt::IpoptApplication& app, std::size_t fallback) {
+  const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app.Statistics();
+  return Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(fallback);
 }
 
 // Ipopt's own test passed (the caller still judges the point it returns).
@@ -71,6 +96,14 @@ inline const char* status_name(Ipopt::ApplicationReturnStatus s) {
     case Ipopt::Internal_Error: return "Internal_Error";
   }
   return "unknown status";
+}
+
+// "Ipopt ended with <status> after <n> iteration(s)".
+inline std::string ended_after(Ipopt::ApplicationReturnStatus s, int iterations) {
+  std::ostringstream os;
+  os << "Ipopt ended with " << status_name(s) << " after " << iterations << " iteration"
+     << (iterations == 1 ? "" : "s");
+  return os.str();
 }
 
 // How an unsuccessful Ipopt run ends in ppcm's terms.

@@ -1,9 +1,9 @@
-#include "inverse_newton.hpp"
+#include "ppcm/solvers/newton/newton_backends.hpp"
 
 #include <chrono>
 #include <sstream>
 
-#include "equilibrated_solve.hpp"
+#include "ppcm/solvers/equilibrated_solve.hpp"
 #include "limb_elimination.hpp"
 
 namespace ppcm {
@@ -11,12 +11,13 @@ namespace {
 
 class InverseNewton final : public InverseBackend {
  public:
-  explicit InverseNewton(const InverseBackendOptions& o) : options_(o) {}
+  explicit InverseNewton(const InverseBackendOptions& o) : InverseBackend(o) {}
   std::string name() const override { return "newton"; }
-  bool supports(const InverseObjective& objective) const override {
-    return dynamic_cast<const NearestObjective*>(&objective) != nullptr;
-  }
-  SolveReport solve(const InverseEquilibrium& problem, const InverseObjective& objective, Eigen::VectorXd* y) override;
+  ObjectiveForms required_forms() const override { return kValueAndGradient | kInputDistance; }
+
+ protected:
+  SolveReport run(const InverseEquilibrium& problem, const InverseObjective& objective, Eigen::VectorXd* y,
+                  SolveGuard& finish) override;
 
  private:
   // The step at y; false when the linear algebra fails.
@@ -28,7 +29,6 @@ class InverseNewton final : public InverseBackend {
   // equilibrium holds at y; false if it cannot be restored.
   bool restore(const InverseEquilibrium& problem, const Inputs& W, Eigen::VectorXd* y, Eigen::VectorXd* r, int* steps);
 
-  InverseBackendOptions options_;
   ForwardData data_;
   std::array<LimbElimination, kNumLimbs> elim_;
   std::array<Eigen::Matrix<double, Eigen::Dynamic, 3>, kNumLimbs> X_;  // T^-1 J_p^T
@@ -110,21 +110,20 @@ bool InverseNewton::restore(const InverseEquilibrium& problem, const Inputs& W, 
   return r->lpNorm<Eigen::Infinity>() <= options_.constraint_tolerance;
 }
 
-SolveReport InverseNewton::solve(const InverseEquilibrium& problem, const InverseObjective& objective,
-                                 Eigen::VectorXd* y) {
+SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseObjective& objective,
+                               Eigen::VectorXd* y, SolveGuard& finish) {
   // A feasible-path method: restore the equilibrium, then repeatedly take
   // the Gauss-Newton step towards the reference (tangent to the solution
   // set at a feasible point), capped to a trust radius in the metric W,
   // restore the equilibrium, and keep the step if the objective decreased.
-  const auto t0 = std::chrono::steady_clock::now();
-  SolveReport rep;
-  rep.solver = name();
-  const ReportCloser finish(rep, t0);
-  const auto* nearest = dynamic_cast<const NearestObjective*>(&objective);
+  SolveReport& rep = finish.report();
+  const InputDistance* nearest = objective.input_distance();
   if (!nearest)
-    return finish(SolveStatus::kInvalidOptions, "the newton inverse backend solves only the 'nearest' objective");
+    return finish(SolveStatus::kInvalidOptions,
+                  "the newton inverse backend needs an input-distance objective such as 'nearest', not '" +
+                      objective.name() + "'");
   if (data_.kin[0].spatial_jacobian.cols() != problem.forward().chain(0).num_joints()) data_ = problem.make_data();
-  const Inputs& W = nearest->weights();
+  const Inputs& W = nearest->weights;
   const Inputs sqrtW = W.cwiseSqrt();
   Eigen::VectorXd r, dy, yt, rt;
   int steps = 0;
@@ -139,7 +138,7 @@ SolveReport InverseNewton::solve(const InverseEquilibrium& problem, const Invers
   // projected gradient of `nearest` is zero (first-order optimality).
   const double step_tolerance = 1e-10;
   for (int it = 1; it <= options_.max_iterations; ++it) {
-    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference(), W, *y, r, &dy))
+    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference, W, *y, r, &dy))
       return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
     const double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
     rep.iterations = it;

@@ -1,12 +1,16 @@
-#include "newton_backends.hpp"
+#include "ppcm/solvers/newton/newton_backends.hpp"
 
+#include <sstream>
 #include <type_traits>
 
 #include "ppcm/solvers/dense_newton_system.hpp"
 #include "ppcm/problems/forward_residual.hpp"
+#include "energy_descent.hpp"
 #include "structured_forward_system.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
 
 namespace ppcm {
+namespace {
 
 NewtonOptions newton_options_from(const ForwardBackendOptions& options) {
   NewtonOptions o;
@@ -15,31 +19,89 @@ NewtonOptions newton_options_from(const ForwardBackendOptions& options) {
   return o;
 }
 
-namespace {
-
 // The same iteration for both; only the linear algebra of a step differs.
 template <typename System>
 class NewtonBackend final : public ForwardBackend {
  public:
-  NewtonBackend(std::string name, const ForwardBackendOptions& o) : name_(std::move(name)), options_(newton_options_from(o)) {}
+  NewtonBackend(std::string name, const ForwardBackendOptions& o)
+      : name_(std::move(name)), options_(newton_options_from(o)), seek_stable_(o.seek_stable) {}
   std::string name() const override { return name_; }
   SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
+    return solve_deflated(problem, Deflation{}, x);
+  }
+  bool supports_deflation() const override { return true; }
+  SolveReport solve_deflated(const ForwardEquilibrium& problem, const Deflation& deflation,
+                             Eigen::VectorXd* x) override {
     SolveReport rep;
-    if constexpr (std::is_same_v<System, DenseNewtonSystem>) {
-      ForwardResidual residual(problem);
-      DenseNewtonSystem system(residual, options_.singular_rcond);
-      rep = newton_solve(system, options_, x);
-    } else {
-      StructuredForwardSystem system(problem, options_.singular_rcond);
-      rep = newton_solve(system, options_, x);
-    }
+    const auto run = [&](NewtonSystem& system) {
+      if (deflation.roots.empty()) return newton_solve(system, options_, x);
+      DeflatedSystem deflated(system, deflation);
+      return newton_solve(deflated, options_, x);
+    };
+    const Eigen::VectorXd x0 = *x;
+    auto solve_once = [&] {
+      if constexpr (std::is_same_v<System, DenseNewtonSystem>) {
+        ForwardResidual residual(problem);
+        DenseNewtonSystem system(residual, options_.singular_rcond);
+        return run(system);
+      } else {
+        StructuredForwardSystem system(problem, options_.singular_rcond);
+        return run(system);
+      }
+    };
+    rep = solve_once();
+    // Deflated solves look for every root, stable or not.
+    if (seek_stable_ && deflation.roots.empty()) rep = seek_stable(problem, x0, std::move(rep), x, solve_once);
     rep.solver = name_;
     return rep;
   }
 
  private:
+  // Where Newton stalled (from the start) or converged to a saddle (from
+  // there, along its critical mode): energy descent, then Newton again.
+  template <typename Solve>
+  SolveReport seek_stable(const ForwardEquilibrium& problem, const Eigen::VectorXd& x0, SolveReport rep,
+                          Eigen::VectorXd* x, Solve&& solve_once) {
+    std::ostringstream os;
+    if (rep.converged()) {
+      const EquilibriumAnalysis a = analyze_forward_state(problem, *x);
+      if (a.stable) return rep;
+      os << "Newton converged to a saddle (stability margin " << a.stability_margin << ")";
+    } else {
+      os << "Newton did not converge (" << rep.message << ")";
+      *x = x0;
+    }
+    const Eigen::VectorXd saddle = *x;
+    const SolveReport first = rep;
+    const EnergyDescentOutcome descent = energy_descent(problem, x, kDescentIterations);
+    os << "; " << descent.message;
+    SolveReport again = solve_once();
+    again.iterations += first.iterations + descent.iterations;
+    if (again.converged()) {
+      const EquilibriumAnalysis a = analyze_forward_state(problem, *x);
+      again.saddle = !a.stable;
+      os << "; then Newton converged in " << again.iterations << " iterations in all, |r|_inf = " << again.residual_inf
+         << (a.stable ? "" : ", again at a saddle");
+      again.message = os.str();
+      return again;
+    }
+    // Back to what the first Newton run found, if it was an equilibrium.
+    if (first.converged()) {
+      *x = saddle;
+      rep = first;
+      rep.saddle = true;
+      os << "; Newton from there did not converge: the saddle is returned";
+      rep.message = os.str();
+      return rep;
+    }
+    again.message = os.str() + "; then Newton: " + again.message;
+    return again;
+  }
+
   std::string name_;
   NewtonOptions options_;
+  bool seek_stable_;
+  static constexpr int kDescentIterations = 200;
 };
 
 }  // namespace

@@ -32,9 +32,10 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
     A_.block<3, 3>(3 * j, 3 * j) = data_.J_closure_tip[j] * JpX;
     A_.block<3, 3>(3 * j, 9) = data_.J_closure_pose[j];
     b_.segment<3>(3 * j) = -r.segment<3>(L.closure_row(j)) + data_.J_closure_tip[j] * (Jp * y_[j]);
-    A_.block<3, 3>(9, 3 * j) = -Eigen::Matrix3d::Identity();
+    if (!problem_.held_pose()) A_.block<3, 3>(9, 3 * j) = -Eigen::Matrix3d::Identity();
   }
-  A_.block<3, 3>(9, 9) = data_.J_load_pose;
+  // A held pose: platform rows dpose = -(pose - held).
+  A_.block<3, 3>(9, 9) = problem_.held_pose() ? Eigen::Matrix3d::Identity() : data_.J_load_pose;
   b_.segment<3>(9) = -r.segment<3>(L.platform_row());
 
   Eigen::Matrix<double, 12, 1> z;

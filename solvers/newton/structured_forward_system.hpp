@@ -8,7 +8,7 @@
 
 #include <Eigen/Core>
 
-#include "equilibrated_solve.hpp"
+#include "ppcm/solvers/equilibrated_solve.hpp"
 #include "limb_elimination.hpp"
 
 #include "ppcm/problems/forward_equilibrium.hpp"

@@ -1,4 +1,4 @@
-#include "nlopt_backend.hpp"
+#include "ppcm/solvers/nlopt/nlopt_backends.hpp"
 
 #include <nlopt.h>
 
@@ -213,23 +213,14 @@ class NloptBackend final : public ForwardBackend {
   std::string name() const override { return method_ == NloptMethod::kSlsqp ? "nlopt" : "nlopt-auglag"; }
 
   SolveReport solve(const ForwardEquilibrium& problem, Eigen::VectorXd* x) override {
-    const auto t0 = Clock::now();
-    SolveReport rep;
-    rep.solver = name();
-    const ReportCloser finish(rep, t0);
-    std::ostringstream why;
-    if (std::string bad; !options_.validate(&bad)) why << bad;
-    if (!why.str().empty()) return finish(SolveStatus::kInvalidOptions, why.str());
+    SolveGuard finish(name());
+    if (!finish.open(options_, *x, problem.layout().size())) return finish.report();
+    SolveReport& rep = finish.report();
     const bool slsqp = method_ == NloptMethod::kSlsqp;
-    const ForwardBackendOptions shared_default;
-    const double tol = options_.residual_tolerance == shared_default.residual_tolerance
-                           ? kNloptDefaultResidualTolerance
-                           : options_.residual_tolerance;
-    const int max_evaluations = !slsqp && options_.max_iterations == shared_default.max_iterations
-                                    ? kNloptAuglagDefaultMaxEvaluations
-                                    : options_.max_iterations;
+    const double tol = options_.residual_tolerance;
+    const int max_evaluations = options_.max_iterations;
 
-    EnergyEquilibrium energy(problem.model(), problem.inputs(), problem.load());
+    EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
     NloptEnergyProblem p(problem, energy, tol, max_evaluations);
     const unsigned n = static_cast<unsigned>(p.size());
     Eigen::VectorXd z = p.to_scaled(energy_variables(problem, *x));

@@ -16,6 +16,7 @@
 
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/limb_kinematics.hpp"
+#include "ppcm/core/manipulator.hpp"
 #include "ppcm/core/model.hpp"
 
 namespace ppcm {
@@ -40,11 +41,13 @@ struct EnergyData {
 
 class EnergyEquilibrium {
  public:
+  EnergyEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Inputs& inputs, const Wrench& load);
+  // Builds a Manipulator of its own (use the one above to share it).
   EnergyEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load);
 
   const EnergyLayout& layout() const { return layout_; }
-  const Model& model() const { return model_; }
-  const LimbChain& chain(int j) const { return chains_[j]; }
+  const Model& model() const { return manipulator_->model; }
+  const LimbChain& chain(int j) const { return manipulator_->chains[j]; }
   const Inputs& inputs() const { return inputs_; }
   const Wrench& load() const { return load_; }
   EnergyData make_data() const;
@@ -70,8 +73,7 @@ class EnergyEquilibrium {
                           double sigma, EnergyData& data, Eigen::MatrixXd* H) const;
 
  private:
-  Model model_;
-  std::array<LimbChain, kNumLimbs> chains_;
+  std::shared_ptr<const Manipulator> manipulator_;
   EnergyLayout layout_;
   Inputs inputs_;
   Wrench load_;

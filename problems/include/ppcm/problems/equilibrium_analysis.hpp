@@ -18,6 +18,8 @@
 #include <Eigen/Core>
 
 #include "ppcm/problems/energy_equilibrium.hpp"
+#include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/problems/inverse_equilibrium.hpp"
 
 namespace ppcm {
 
@@ -39,5 +41,10 @@ struct EquilibriumAnalysis {
 // (moment about the tip), 3 per limb.
 EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
                                         const Eigen::Matrix<double, 9, 1>& lambda);
+
+// The analysis of a forward state (forward layout), through the energy form.
+EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x);
+// The analysis of the equilibrium held by the inverse unknowns y.
+EquilibriumAnalysis analyze_inverse_point(const InverseEquilibrium& problem, const Eigen::VectorXd& y);
 
 }  // namespace ppcm

@@ -15,11 +15,13 @@
 #pragma once
 
 #include <array>
+#include <optional>
 
 #include <Eigen/Core>
 
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/limb_kinematics.hpp"
+#include "ppcm/core/manipulator.hpp"
 #include "ppcm/core/model.hpp"
 
 namespace ppcm {
@@ -46,19 +48,32 @@ struct ForwardData {
   std::array<Eigen::Matrix3d, kNumLimbs> J_closure_pose;   // dc_j / d pose
   Eigen::Matrix3d J_load_pose;                             // d F_e(pose) / d pose
   Eigen::MatrixXd K_J;                                     // m x m scratch
+  // InverseEquilibrium's: its unknowns in the forward layout, and the
+  // residual's Jacobians in the state and in the inputs.
+  Eigen::VectorXd inverse_x;
+  Eigen::MatrixXd inverse_J_x, inverse_J_u;
 };
 
 class ForwardEquilibrium {
  public:
+  ForwardEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Inputs& inputs, const Wrench& load);
+  // Builds a Manipulator of its own (use the one above to share it).
   ForwardEquilibrium(const Model& model, const Inputs& inputs, const Wrench& load);
 
   const ForwardLayout& layout() const { return layout_; }
-  const Model& model() const { return model_; }
-  const LimbChain& chain(int j) const { return chains_[j]; }
+  const std::shared_ptr<const Manipulator>& manipulator() const { return manipulator_; }
+  const Model& model() const { return manipulator_->model; }
+  const LimbChain& chain(int j) const { return manipulator_->chains[j]; }
   const Inputs& inputs() const { return inputs_; }
   const Wrench& load() const { return load_; }
   void set_inputs(const Inputs& u) { inputs_ = u; }
   void set_load(const Wrench& w) { load_ = w; }
+  // With a held pose the platform rows become pose - held (Jacobian: I on
+  // the pose, nothing on the wrenches): each strip is then solved with its
+  // tip clamped at the held platform, the limbs apart. How a guessed pose
+  // fixes the strips' shapes before the platform is released.
+  void set_held_pose(const std::optional<Pose>& pose) { held_pose_ = pose; }
+  const std::optional<Pose>& held_pose() const { return held_pose_; }
 
   ForwardData make_data() const;
 
@@ -84,13 +99,18 @@ class ForwardEquilibrium {
 
   // Load as a spatial wrench at the given pose (moment about the world origin).
   Eigen::Vector3d spatial_load(const Pose& pose) const;
+  // The derivative of the residual at x with respect to the load (fx, fy, mz)
+  // (size() x 3): the load enters only the platform rows, through
+  // spatial_load(pose), so every other row is zero (all rows with a held
+  // pose). Continuation along a load path uses it (solvers/drive/path).
+  Eigen::MatrixXd load_jacobian(const Eigen::VectorXd& x) const;
 
  private:
-  Model model_;
-  std::array<LimbChain, kNumLimbs> chains_;
+  std::shared_ptr<const Manipulator> manipulator_;
   ForwardLayout layout_;
   Inputs inputs_;
   Wrench load_;
+  std::optional<Pose> held_pose_;
 };
 
 // The clamp frame of limb j on the platform at `pose` (tangent angle).

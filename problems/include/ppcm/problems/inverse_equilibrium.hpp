@@ -25,10 +25,13 @@ struct InverseLayout {
 
 class InverseEquilibrium {
  public:
+  InverseEquilibrium(std::shared_ptr<const Manipulator> manipulator, const Pose& pose, const Wrench& load);
+  // Builds a Manipulator of its own (use the one above to share it).
   InverseEquilibrium(const Model& model, const Pose& pose, const Wrench& load);
 
   const InverseLayout& layout() const { return layout_; }
   const Model& model() const { return forward_.model(); }
+  const std::shared_ptr<const Manipulator>& manipulator() const { return forward_.manipulator(); }
   const Pose& pose() const { return pose_; }
   const Wrench& load() const { return forward_.load(); }
   // The forward problem at the given pose (its inputs are those of the
@@ -52,8 +55,6 @@ class InverseEquilibrium {
   ForwardEquilibrium forward_;
   InverseLayout layout_;
   Pose pose_;
-  mutable Eigen::VectorXd x_;        // forward state scratch
-  mutable Eigen::MatrixXd J_x_, J_u_;
 };
 
 }  // namespace ppcm

@@ -1,0 +1,85 @@
+// What every backend says about a solve (after Ceres' Summary): how it ended,
+// why, and how it got there. A report whose status is not kConverged comes
+// with no answer: callers must not use the state it leaves behind as one.
+#pragma once
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace ppcm {
+
+enum class SolveStatus {
+  kConverged,
+  kIterationLimit,     // ran out of iterations
+  kNoProgress,         // the line search / trust region could not reduce the residual
+  kNumericalFailure,   // non-finite values, a failed factorisation, a backend error
+  kInfeasible,         // the backend proved or reported the constraints infeasible
+  kInvalidOptions,     // the options were refused before solving
+  kUnstable,           // converged to an equilibrium that is not stable
+};
+
+const char* to_string(SolveStatus s);
+
+struct IterationRecord {
+  int iteration = 0;
+  double residual_inf = 0.0;  // after this iteration
+  double step_inf = 0.0;      // size of the accepted step
+  double step_fraction = 1.0; // line-search fraction of the full step
+  bool minimum_norm = false;  // the linear system was singular: a minimum-norm step was taken
+};
+
+struct SolveReport {
+  SolveStatus status = SolveStatus::kNumericalFailure;
+  std::string solver;
+  std::string message;
+  int iterations = 0;
+  double residual_inf = 0.0;
+  double time_s = 0.0;
+  std::vector<IterationRecord> history;
+  // Converged to an equilibrium that is not stable (only backends that check
+  // stability, see ForwardBackendOptions::seek_stable, set it).
+  bool saddle = false;
+
+  bool converged() const { return status == SolveStatus::kConverged; }
+};
+
+// Opens and closes every solve of every backend (and strategy): names the
+// solver and starts the clock when constructed; open() refuses, with the
+// report already closed, options that do not validate (kInvalidOptions), a
+// start of the wrong size (kInvalidOptions) and a start that is not finite
+// (kNumericalFailure); finish(status, message) sets both and the time since
+// construction, and returns the report.
+class SolveGuard {
+ public:
+  explicit SolveGuard(std::string solver) : start_(std::chrono::steady_clock::now()) {
+    report_.solver = std::move(solver);
+  }
+
+  SolveReport& report() { return report_; }
+  const SolveReport& report() const { return report_; }
+
+  // Options: anything with bool validate(std::string* why) const.
+  template <typename Options>
+  bool open(const Options& options, const Eigen::VectorXd& start, Eigen::Index expected_size) {
+    std::string why;
+    if (!options.validate(&why)) {
+      finish(SolveStatus::kInvalidOptions, why);
+      return false;
+    }
+    return open_start(start, expected_size);
+  }
+  bool open_start(const Eigen::VectorXd& start, Eigen::Index expected_size);
+
+  SolveReport finish(SolveStatus status, std::string message);
+  SolveReport operator()(SolveStatus status, std::string message) { return finish(status, std::move(message)); }
+  double elapsed_s() const;
+
+ private:
+  SolveReport report_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace ppcm

@@ -1,0 +1,45 @@
+#include "ppcm/solvers/solve_report.hpp"
+
+#include <sstream>
+
+namespace ppcm {
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kConverged: return "converged";
+    case SolveStatus::kIterationLimit: return "iteration_limit";
+    case SolveStatus::kNoProgress: return "no_progress";
+    case SolveStatus::kNumericalFailure: return "numerical_failure";
+    case SolveStatus::kInfeasible: return "infeasible";
+    case SolveStatus::kInvalidOptions: return "invalid_options";
+    case SolveStatus::kUnstable: return "unstable";
+  }
+  return "unknown";
+}
+
+bool SolveGuard::open_start(const Eigen::VectorXd& start, Eigen::Index expected_size) {
+  if (start.size() != expected_size) {
+    std::ostringstream os;
+    os << "the start has " << start.size() << " unknowns, the problem " << expected_size;
+    finish(SolveStatus::kInvalidOptions, os.str());
+    return false;
+  }
+  if (!start.allFinite()) {
+    finish(SolveStatus::kNumericalFailure, "the start is not finite");
+    return false;
+  }
+  return true;
+}
+
+double SolveGuard::elapsed_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+SolveReport SolveGuard::finish(SolveStatus status, std::string message) {
+  report_.status = status;
+  report_.message = std::move(message);
+  report_.time_s = elapsed_s();
+  return report_;
+}
+
+}  // namespace ppcm

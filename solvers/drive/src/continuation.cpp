@@ -1,0 +1,89 @@
+#include "continuation.hpp"
+
+#include <algorithm>
+#include <sstream>
+
+#include "ppcm/problems/start_guess.hpp"
+
+namespace ppcm::drive_detail {
+
+PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilibrium& target,
+                                   const StraightConfiguration& start, const std::vector<Inputs>& waypoints,
+                                   const std::array<int, 3>& bow, const ContinuationSteps& opt) {
+  std::vector<Inputs> corners{start.inputs};
+  corners.insert(corners.end(), waypoints.begin(), waypoints.end());
+  corners.push_back(target.inputs());
+  const int legs = static_cast<int>(corners.size()) - 1;
+  ForwardEquilibrium path(target.manipulator(), start.inputs, Wrench::Zero());
+  Eigen::VectorXd x = path.straight_state(start.pose);
+  PathOutcome out;
+  for (int leg = 0; leg < legs; ++leg) {
+    Eigen::VectorXd x_prev;
+    double lam = 0.0, lam_prev = 0.0, h = opt.initial_step;
+    while (lam < 1.0) {
+      if (out.steps >= opt.max_steps) {
+        out.report.status = SolveStatus::kIterationLimit;
+        std::ostringstream os;
+        os << "continuation from the straight configuration used " << opt.max_steps << " steps and reached only "
+           << (leg + lam) / legs << " of the way";
+        out.report.message = os.str();
+        out.state = x;
+        return out;
+      }
+      const double lt = lam + h > 1.0 - 1e-9 ? 1.0 : lam + h;  // no sliver of a last step
+      path.set_inputs(corners[leg] + lt * (corners[leg + 1] - corners[leg]));
+      path.set_load((leg + lt) / legs * target.load());
+      // Predictor: the secant through the last two solutions; for the very
+      // first step, beam-theory strip shapes at the start pose (the straight
+      // state is singular, MODEL.md §7, and a poor start for any bent target).
+      Eigen::VectorXd xt = x;
+      if (x_prev.size()) {
+        xt += (lt - lam) / (lam - lam_prev) * (x - x_prev);
+      } else if (leg == 0) {
+        xt = guess_state(path, start.pose);
+        add_bow(path, bow, &xt, 0.02);
+      }
+      SolveReport rep = backend.solve(path, &xt);
+      ++out.steps;
+      out.iterations += rep.iterations;
+      if (rep.converged()) {
+        x_prev = x;
+        lam_prev = lam;
+        x = xt;
+        lam = lt;
+        out.report = rep;
+        h = std::min(opt.max_step, 1.5 * h);
+      } else {
+        h *= 0.5;
+        if (h < opt.min_step) {
+          out.report = rep;
+          std::ostringstream os;
+          os << "continuation from the straight configuration stalled " << (leg + lam) / legs
+             << " of the way to the inputs (last solve: " << rep.message
+             << "); no equilibrium may exist there, or it is not connected to the straight one";
+          out.report.message = os.str();
+          out.state = x;
+          return out;
+        }
+      }
+    }
+  }
+  out.report.iterations = out.iterations;
+  std::ostringstream os;
+  os << "converged by continuation from the straight configuration in " << out.steps << " steps, " << out.iterations
+     << " iterations in all; |r|_inf = " << out.report.residual_inf;
+  out.report.message = os.str();
+  out.state = x;
+  return out;
+}
+
+std::vector<std::vector<Inputs>> continuation_paths(const StraightConfiguration& start, const Inputs& inputs) {
+  Inputs psi_first = start.inputs, q_first = start.inputs;
+  for (int j = 0; j < kNumLimbs; ++j) {
+    psi_first(2 * j + 1) = inputs(2 * j + 1);
+    q_first(2 * j) = inputs(2 * j);
+  }
+  return {{}, {psi_first}, {q_first}};
+}
+
+}  // namespace ppcm::drive_detail

@@ -1,0 +1,210 @@
+#include "ppcm/solvers/inverse_solve.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/solvers/multistart.hpp"
+#include "ppcm/solvers/registry.hpp"
+
+namespace ppcm {
+
+namespace {
+
+// Seeds of the search for a stable optimum when the first one is unstable
+// (each a Gauss-Newton walk, ~3 ms at n = 20; the local runs are fewer, as
+// seeds that lie together are polished once).
+constexpr int kStableSearchSamples = 40;
+
+using Clock = std::chrono::steady_clock;
+
+// Tracks the pose from `from` to `to` with Gauss-Newton `nearest`, each step
+// staying nearest to the previous inputs. y holds the equilibrium at `from`.
+SolveReport track_pose(const std::shared_ptr<const Manipulator>& manipulator, const Pose& from, const Pose& to,
+                       const Wrench& load, InverseBackend& newton, Eigen::VectorXd* y, int* steps) {
+  const double length = manipulator->characteristic_length;
+  double s = 0.0, h = 1.0;
+  SolveReport rep;
+  rep.status = SolveStatus::kConverged;
+  rep.message = "already at the pose";
+  while (s < 1.0) {
+    const double st = s + h > 1.0 - 1e-9 ? 1.0 : s + h;
+    InverseEquilibrium problem(manipulator, from + st * (to - from), load);
+    NearestObjective stay(y->head<6>(), length);
+    Eigen::VectorXd yt = *y;
+    rep = newton.solve(problem, stay, &yt);
+    ++*steps;
+    if (rep.converged()) {
+      *y = yt;
+      s = st;
+      h = std::min(1.0, 2.0 * h);
+    } else {
+      h *= 0.5;
+      if (h < 1.0 / 1024) {
+        std::ostringstream os;
+        os << "the pose could not be reached from the start: tracking stalled " << s
+           << " of the way (last solve: " << rep.message << ")";
+        rep.message = os.str();
+        return rep;
+      }
+    }
+    if (*steps > 400) {
+      rep.status = SolveStatus::kIterationLimit;
+      rep.message = "pose tracking took more than 400 steps";
+      return rep;
+    }
+  }
+  return rep;
+}
+
+bool within_limits(const Model& m, const Inputs& u, std::string* why) {
+  try {
+    check_inputs(m, u);
+    return true;
+  } catch (const InputError& e) {
+    *why = e.what();
+    return false;
+  }
+}
+
+}  // namespace
+
+InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& load,
+                            const InverseObjective& objective, const InverseSolveOptions& opt) {
+  const auto t0 = Clock::now();
+  // Ipopt by default: the most robust here (loaded poses, every objective).
+  // `newton` is the fast one for tracking a path with `nearest`.
+  const std::string solver = !opt.solver.empty() ? opt.solver : "ipopt";
+  auto backend = make_inverse_backend(solver, opt.backend);
+  if (!backend->supports(objective))
+    throw std::invalid_argument("solver '" + solver + "' does not support the objective '" + objective.name() + "'");
+
+  InverseResult out;
+  out.report.solver = solver;
+  auto finish = [&](SolveStatus s, const std::string& msg) {
+    out.report.status = s;
+    out.report.message = msg;
+    out.report.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    return out;
+  };
+
+  // 1-2. A feasible point at the asked pose: track the pose from the
+  // equilibrium at the start inputs. The straight start is singular
+  // (MODEL.md §7) and symmetric: when tracking cannot leave it, retry from
+  // start inputs nudged off the symmetry (2 mm, 0.02 rad), then restore the
+  // equilibrium directly from beam-theory strip shapes at the asked pose.
+  const Inputs u_start = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
+  const Inputs nudge = (Inputs() << 0.0, 0.02, 0.002, 0.02, 0.0, 0.02).finished();
+  const std::shared_ptr<const Manipulator> manipulator = make_manipulator(model);
+  InverseEquilibrium problem(manipulator, pose, load);
+  // The Gauss-Newton `newton` backends that find a feasible start, made once.
+  InverseBackendOptions feasible_only = opt.backend;
+  feasible_only.stop_when_feasible = true;
+  const std::unique_ptr<InverseBackend> restore = make_inverse_backend("newton", feasible_only);
+  const std::unique_ptr<ForwardBackend> forward_newton = make_forward_backend("newton");
+  const ForwardLayout FL{model.passive_joints_per_limb()};
+  Eigen::VectorXd y;
+  std::string why_not = "no stable equilibrium at the start inputs";
+  bool feasible = false;
+  for (const Inputs& u0 : {Inputs(u_start), Inputs(u_start + nudge), Inputs(u_start - nudge)}) {
+    const ForwardResult start = solve_forward(manipulator, u0, load, {});
+    if (!start.report.converged()) {
+      why_not = "no stable equilibrium at the start inputs: " + start.report.message;
+      continue;
+    }
+    y = problem.pack(u0, start.state);
+    const SolveReport tracked =
+        track_pose(manipulator, start.state.segment<3>(FL.pose()), pose, load, *restore, &y, &out.tracking_steps);
+    if ((feasible = tracked.converged())) break;
+    why_not = tracked.message;
+  }
+  if (!feasible) {
+    // The equilibrium restored directly at the asked pose, from beam-theory
+    // shapes bowed each way: a lowered pose compresses the strips, which
+    // must buckle to one side (the straight shapes are singular, MODEL.md
+    // §7). A stable point first.
+    const NearestObjective stay(u_start, manipulator->characteristic_length);
+    const ForwardEquilibrium at_start = problem.forward_at(u_start);
+    std::optional<Eigen::VectorXd> unstable_point;
+    for (const auto& bow : kBowPatterns) {
+      Eigen::VectorXd x = guess_state(at_start, pose);
+      add_bow(at_start, bow, &x, 0.5);
+      Eigen::VectorXd yt = problem.pack(u_start, x);
+      if (!restore->solve(problem, stay, &yt).converged()) continue;
+      if (analyze_inverse_point(problem, yt).stable) {
+        y = yt;
+        feasible = true;
+        break;
+      }
+      if (!unstable_point) unstable_point = yt;
+    }
+    if (!feasible && unstable_point) {
+      y = *unstable_point;
+      feasible = true;
+    }
+  }
+  if (!feasible) {
+    out.has_point = false;
+    return finish(SolveStatus::kInfeasible, why_not);
+  }
+
+  // 3. The objective; where its optimum is unstable, a multistart over the
+  // same backend that ranks stable optima first (seeded by Gauss-Newton walks
+  // across the redundancy: another working mode of the strips).
+  const Eigen::VectorXd y_feasible = y;
+  SolveReport rep = backend->solve(problem, objective, &y);
+  if (rep.converged() && !analyze_inverse_point(problem, y).stable) {
+    MultistartOptions search;
+    search.samples = kStableSearchSamples;
+    InverseBackendOptions walk = opt.backend;
+    walk.stop_when_feasible = false;
+    walk.max_iterations = search.walk_iterations;
+    auto multistart = make_multistart_backend(solver, make_inverse_backend(solver, opt.backend),
+                                              make_inverse_backend("newton", walk), opt.backend, search);
+    Eigen::VectorXd y_stable = y_feasible;
+    const SolveReport stable = multistart->solve(problem, objective, &y_stable);
+    if (stable.converged()) {
+      y = y_stable;
+      rep = stable;
+      rep.message = "the first optimum was unstable; a search over " + std::to_string(search.samples) +
+                    " seeds found a stable one: " + stable.message;
+    }
+  }
+  out.report.iterations = rep.iterations;
+  out.report.history = rep.history;
+  out.report.residual_inf = rep.residual_inf;
+  out.has_point = y.allFinite();
+  out.y = y;
+  out.inputs = y.head<6>();
+  if (out.has_point) objective.evaluate(problem, y, &out.objective_value, nullptr);
+  if (!rep.converged()) return finish(rep.status, solver + ": " + rep.message);
+
+  // 4. Checks: limits, round trip, stability, and the request itself.
+  std::string why;
+  if (!within_limits(model, out.inputs, &why)) return finish(SolveStatus::kInfeasible, "the optimum violates the limits: " + why);
+  const ForwardEquilibrium forward = problem.forward_at(out.inputs);
+  Eigen::VectorXd x = problem.forward_state_of(y);
+  out.equilibrium = equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
+  if (!out.equilibrium.report.converged())
+    return finish(SolveStatus::kNumericalFailure, "the round trip failed: " + out.equilibrium.report.message);
+  out.pose_error = out.equilibrium.state.segment<3>(FL.pose()) - pose;
+  if (!(out.pose_error.lpNorm<Eigen::Infinity>() <= opt.pose_tolerance)) {
+    std::ostringstream os;
+    os << "the round trip reaches the pose only to " << out.pose_error.lpNorm<Eigen::Infinity>();
+    return finish(SolveStatus::kNumericalFailure, os.str());
+  }
+  if (!out.equilibrium.analysis.stable) {
+    std::ostringstream os;
+    os << "the equilibrium at the inputs found is unstable (margin " << out.equilibrium.analysis.stability_margin << ")";
+    return finish(SolveStatus::kUnstable, os.str());
+  }
+  if (std::string why; !objective.met(out.objective_value, &why)) return finish(SolveStatus::kInfeasible, why);
+  std::ostringstream os;
+  os << solver << ": " << rep.message << "; round trip to " << out.pose_error.lpNorm<Eigen::Infinity>();
+  return finish(SolveStatus::kConverged, os.str());
+}
+
+}  // namespace ppcm

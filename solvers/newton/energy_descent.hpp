@@ -1,0 +1,43 @@
+// The energy globalisation of the Newton backends (MODEL.md §5, §6): a
+// stable equilibrium is a strict local minimum of the potential energy V on
+// the closure manifold, so where Newton on r stalls (|r|^2 has local minima
+// that are no equilibria) or ends at a saddle, V is minimised directly:
+//   - feasible path: every iterate is on c = 0 (minimum-norm Gauss-Newton
+//     restoration of the closure after each step);
+//   - the step is Newton's on the reduced energy, Z^T grad V with the
+//     reduced Lagrangian Hessian Z^T H Z (Z an orthonormal basis of the
+//     closure's null space, multipliers by least squares), its eigenvalues
+//     replaced by their absolute values (floored), so that it descends and
+//     leaves saddles along their negative curvature;
+//   - a trust region on the step (max-norm in rad and m), grown after good
+//     steps and shrunk after rejected ones; a step is kept only when V
+//     decreases;
+//   - at a saddle (reduced gradient ~ 0, negative curvature) the first step
+//     follows the critical mode, both ways tried.
+// It ends near a minimum (reduced gradient small and reduced Hessian
+// positive definite), where Newton on r converges quadratically. Dense in
+// the joints (O(n^3) per iteration): it runs only when plain Newton fails
+// or ends at a saddle.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "ppcm/problems/forward_equilibrium.hpp"
+
+namespace ppcm {
+
+struct EnergyDescentOutcome {
+  bool reached_minimum = false;  // reduced gradient below tolerance, reduced Hessian positive definite
+  int iterations = 0;
+  double energy = 0.0;
+  std::string message;
+};
+
+// From the forward state *x (its joints and pose; the wrenches are
+// recomputed); leaves in *x the end point in the forward layout, with the
+// least-squares tip wrenches.
+EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations);
+
+}  // namespace ppcm

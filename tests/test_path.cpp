@@ -1,0 +1,432 @@
+// The path tests: pseudo-arclength continuation (follow_path) against
+// independent fine sweeps with plain Newton, the forward solve and the
+// equilibrium analysis; the load derivative it adds against central
+// differences; its options.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/path.hpp"
+#include "ppcm/solvers/registry.hpp"
+
+namespace ppcm {
+namespace {
+
+using Eigen::VectorXd;
+
+Inputs make_inputs(double q1, double p1, double q2, double p2, double q3, double p3) {
+  Inputs u;
+  u << q1, p1, q2, p2, q3, p3;
+  return u;
+}
+
+// The fold case: near-upright inputs (home with every revolute input tilted
+// by 0.02 rad towards -x, an imperfection that makes the platform sway to
+// -x) under a compressive dead load ramp fy: 0 -> -14 N. The three strips'
+// sway (fixed-guided Euler) load is 3 pi^2 EI / L^2 = 10.2 N; with the
+// imperfection the branch reaches a maximum load a little below it (a fold)
+// and the platform snaps.
+const Inputs kFoldInputs = make_inputs(-0.04, 0.02, 0.0, 0.02, 0.04, 0.02);
+const Wrench kFoldEndLoad(0.0, -14.0, 0.0);
+
+std::shared_ptr<const Manipulator> default_manipulator() {
+  static const std::shared_ptr<const Manipulator> m = make_manipulator(default_model());
+  return m;
+}
+
+ForwardResult start_at(const std::shared_ptr<const Manipulator>& m, const Inputs& u, const Wrench& load) {
+  ForwardResult r = solve_forward(m, u, load, ForwardSolveOptions{});
+  EXPECT_TRUE(r.report.converged()) << r.report.message;
+  return r;
+}
+
+double residual_inf(const std::shared_ptr<const Manipulator>& m, const Inputs& u, const Wrench& load,
+                    const VectorXd& x) {
+  ForwardEquilibrium p(m, u, load);
+  ForwardData d = p.make_data();
+  VectorXd r;
+  if (!p.evaluate(x, &r, nullptr, d)) return std::numeric_limits<double>::infinity();
+  return r.lpNorm<Eigen::Infinity>();
+}
+
+// The independent sweep: fy in steps of `step` N, plain Newton ("newton")
+// from the previous solution, until the solve fails, the pose jumps (another
+// branch) or the equilibrium is no longer stable. Returns the last stable
+// load fy (the fold lies between it and fy - step).
+double sweep_last_stable_fy(const std::shared_ptr<const Manipulator>& m, const ForwardResult& start, double step) {
+  ForwardEquilibrium p(m, start.inputs, start.load);
+  std::unique_ptr<ForwardBackend> newton = make_forward_backend("newton");
+  VectorXd x = start.state;
+  const int pose = p.layout().pose();
+  double last = start.load(1);
+  for (int k = 1; k < 100000; ++k) {
+    const double fy = start.load(1) - k * step;
+    p.set_load(Wrench(0.0, fy, 0.0));
+    VectorXd xt = x;
+    if (!newton->solve(p, &xt).converged()) break;
+    if ((xt.segment<3>(pose) - x.segment<3>(pose)).norm() > 0.01) break;
+    if (!analyze_forward_state(p, xt).stable) break;
+    x = xt;
+    last = fy;
+  }
+  return last;
+}
+
+TEST(PathLoadJacobian, MatchesCentralDifferences) {
+  // At a bent, loaded, non-equilibrium state (so that every row is live).
+  auto m = default_manipulator();
+  const Inputs u = make_inputs(-0.06, 0.3, 0.0, 0.1, 0.05, -0.2);
+  const Wrench F(1.0, -2.0, 0.05);
+  ForwardResult eq = start_at(m, u, F);
+  ASSERT_TRUE(eq.has_equilibrium());
+  VectorXd x = eq.state;
+  x(3) += 0.01;
+  x(x.size() - 3) += 0.003;  // the platform x: the moment row depends on it
+  ForwardEquilibrium p(m, u, F);
+  ForwardData d = p.make_data();
+  const Eigen::MatrixXd J = p.load_jacobian(x);
+  ASSERT_EQ(J.rows(), p.layout().size());
+  ASSERT_EQ(J.cols(), 3);
+  const double h = 1e-3;  // the residual is affine in the load: differences are exact up to round-off
+  for (int k = 0; k < 3; ++k) {
+    VectorXd rp, rm;
+    Wrench Fp = F, Fm = F;
+    Fp(k) += h;
+    Fm(k) -= h;
+    p.set_load(Fp);
+    ASSERT_TRUE(p.evaluate(x, &rp, nullptr, d));
+    p.set_load(Fm);
+    ASSERT_TRUE(p.evaluate(x, &rm, nullptr, d));
+    const VectorXd fd = (rp - rm) / (2 * h);
+    // Round-off of residual entries of O(1) over 2h: ~1e-16 / 1e-3.
+    EXPECT_LT((fd - J.col(k)).lpNorm<Eigen::Infinity>(), 1e-10) << "load component " << k;
+  }
+  // Only the platform rows depend on the load.
+  Eigen::MatrixXd others = J;
+  others.middleRows(p.layout().platform_row(), 3).setZero();
+  EXPECT_EQ(others.lpNorm<Eigen::Infinity>(), 0.0);
+  // With a held pose no row does.
+  p.set_held_pose(Pose(0.0, 0.24, 0.0));
+  VectorXd rp, rm;
+  p.set_load(F + Wrench(h, h, h));
+  ASSERT_TRUE(p.evaluate(x, &rp, nullptr, d));
+  p.set_load(F - Wrench(h, h, h));
+  ASSERT_TRUE(p.evaluate(x, &rm, nullptr, d));
+  EXPECT_EQ((rp - rm).lpNorm<Eigen::Infinity>(), 0.0);
+  EXPECT_EQ(p.load_jacobian(x).lpNorm<Eigen::Infinity>(), 0.0);
+}
+
+TEST(Path, CompressiveRampFindsFoldAndSnaps) {
+  auto m = default_manipulator();
+  ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
+  ASSERT_TRUE(start.analysis.stable);
+  PathOptions opt;
+  const PathResult r = follow_path(m, start, kFoldInputs, kFoldEndLoad, opt);
+  ASSERT_TRUE(r.converged()) << r.message();
+
+  // Exactly one fold, then the snap at it.
+  ASSERT_EQ(r.events.size(), 2u) << r.message();
+  const PathEvent& fold = r.events[0];
+  const PathEvent& snap = r.events[1];
+  ASSERT_EQ(fold.type, PathEventType::kFold);
+  ASSERT_EQ(snap.type, PathEventType::kSnap);
+  EXPECT_EQ(snap.t, fold.t);
+  EXPECT_TRUE(snap.load.isApprox(fold.load));
+
+  // Against the independent sweep (0.01 N steps: the fold is bracketed to 0.1 %).
+  const double step = 0.01;
+  const double last_stable = sweep_last_stable_fy(m, start, step);
+  const double sweep_fold = last_stable - 0.5 * step;
+  std::printf("fold: t = %.9f, fy = %.6f N (sweep: stable down to %.3f N, fold ~ %.4f N), margin %.3g\n", fold.t,
+              fold.load(1), last_stable, sweep_fold, fold.stability_margin);
+  EXPECT_NEAR(fold.load(1), sweep_fold, 0.01 * std::abs(sweep_fold));
+  // The sweep found stable equilibria down to last_stable: the fold cannot come before.
+  EXPECT_LE(fold.load(1), last_stable + 1e-9);
+  EXPECT_NEAR(fold.load(0), 0.0, 1e-15);
+  EXPECT_NEAR(fold.inputs(1), 0.02, 1e-15);
+
+  // The fold point: the maximum of t on its branch, with dt/ds and the margin ~ 0.
+  int fold_index = -1;
+  for (size_t i = 0; i < r.points.size(); ++i)
+    if (r.points[i].event == 0) fold_index = static_cast<int>(i);
+  ASSERT_GE(fold_index, 2);
+  const PathPoint& fp = r.points[fold_index];
+  EXPECT_EQ(fp.branch, 0);
+  EXPECT_LT(std::abs(fp.dt_ds), 1e-6);
+  for (int i = 0; i < fold_index; ++i) {
+    EXPECT_EQ(r.points[i].branch, 0);
+    EXPECT_TRUE(r.points[i].stable) << "point " << i;
+    EXPECT_LT(r.points[i].t, fold.t) << "point " << i;
+    if (i > 0) {
+      EXPECT_GT(r.points[i].t, r.points[i - 1].t);
+    }
+  }
+  // The margin falls to zero linearly in s at a fold: located to
+  // event_tolerance in s, it is zero to |dm/ds| * event_tolerance (x10 for
+  // the slope's own variation over the last step).
+  const PathPoint& a = r.points[fold_index - 2];
+  const PathPoint& b = r.points[fold_index - 1];
+  const double slope = std::abs((b.stability_margin - a.stability_margin) / (b.s - a.s));
+  EXPECT_LT(std::abs(fold.stability_margin), 10 * slope * opt.event_tolerance + 1e-12)
+      << "slope " << slope;
+  EXPECT_NEAR(fold.stability_margin, fp.stability_margin, 0.0);
+  // And it is an equilibrium there.
+  EXPECT_LE(residual_inf(m, fold.inputs, fold.load, fold.state), 1e-10);
+
+  // The snap target: recomputed independently, a stable equilibrium at the
+  // fold's inputs and load, far from the pre-fold branch, lower in energy.
+  ForwardSolveOptions fo;
+  fo.solver = "newton-dense";
+  fo.guess_state = snap.state;
+  const ForwardResult target = solve_forward(m, snap.inputs, snap.load, fo);
+  ASSERT_TRUE(target.report.converged()) << target.report.message;  // converged and stable
+  EXPECT_GT(target.analysis.stability_margin, 0.05);
+  EXPECT_NEAR(target.analysis.stability_margin, snap.stability_margin, 1e-8);
+  EXPECT_LT((target.shape->pose - snap.pose).norm(), 1e-9);
+  EXPECT_TRUE(snap.from_pose.isApprox(fold.pose));
+  double nearest = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= fold_index; ++i) nearest = std::min(nearest, (r.points[i].pose - snap.pose).norm());
+  EXPECT_GT(nearest, 0.05) << "the snap target is on the pre-fold branch";
+  EXPECT_LT(snap.energy_change, 0.0);
+
+  // After the snap: the new branch, stable, up to t = 1.
+  ASSERT_EQ(r.points[fold_index + 1].event, 1);
+  for (size_t i = fold_index + 1; i < r.points.size(); ++i) {
+    EXPECT_EQ(r.points[i].branch, 1);
+    EXPECT_TRUE(r.points[i].stable);
+    EXPECT_GE(r.points[i].t, fold.t);
+  }
+  EXPECT_EQ(r.points.back().t, 1.0);
+  ASSERT_TRUE(r.end.has_equilibrium());
+  EXPECT_TRUE(r.end.load.isApprox(kFoldEndLoad));
+  EXPECT_TRUE(r.end.analysis.stable);
+}
+
+TEST(Path, FoldWithoutSnapEndsInLimit) {
+  auto m = default_manipulator();
+  ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
+  PathOptions opt;
+  opt.snap = false;
+  const PathResult r = follow_path(m, start, kFoldInputs, kFoldEndLoad, opt);
+  EXPECT_FALSE(r.converged());
+  EXPECT_EQ(r.report.status, SolveStatus::kNoProgress);
+  ASSERT_EQ(r.events.size(), 2u);
+  EXPECT_EQ(r.events[0].type, PathEventType::kFold);
+  EXPECT_EQ(r.events[1].type, PathEventType::kLimit);
+  EXPECT_EQ(r.events[1].t, r.events[0].t);  // the end of what could be followed: the fold
+  EXPECT_LT(r.events[1].t, 1.0);
+  EXPECT_FALSE(r.end.has_equilibrium());
+  EXPECT_NE(r.message().find("fold"), std::string::npos) << r.message();
+
+  // A point budget too small for the path: a limit, at the last point.
+  opt.snap = true;
+  opt.max_points = 10;
+  const PathResult short_run = follow_path(m, start, kFoldInputs, kFoldEndLoad, opt);
+  EXPECT_EQ(short_run.report.status, SolveStatus::kIterationLimit);
+  ASSERT_FALSE(short_run.events.empty());
+  EXPECT_EQ(short_run.events.back().type, PathEventType::kLimit);
+  EXPECT_LE(static_cast<int>(short_run.points.size()), opt.max_points);
+  EXPECT_EQ(short_run.events.back().t, short_run.points.back().t);
+}
+
+TEST(Path, EventFreeInputAndLoadPathReachesTheEnd) {
+  // A bent, loaded configuration moved in all six inputs and the load.
+  auto m = default_manipulator();
+  const Inputs u0 = make_inputs(-0.06, 0.3, 0.0, 0.1, 0.05, -0.2);
+  const Inputs u1 = make_inputs(-0.03, 0.1, 0.01, 0.0, 0.06, -0.1);
+  const Wrench F0(1.0, -2.0, 0.05), F1(0.5, -1.0, 0.0);
+  ForwardResult start = start_at(m, u0, F0);
+  PathOptions opt;
+  const auto t0 = std::chrono::steady_clock::now();
+  const PathResult r = follow_path(m, start, u1, F1, opt);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(r.converged()) << r.message();
+  EXPECT_TRUE(r.events.empty()) << r.message();
+  ASSERT_GE(r.points.size(), 10u);
+  const double per_point_ms = 1e3 * seconds / r.points.size();
+  std::printf("event-free path, n = 20: %zu points, %d corrector iterations, %.3f ms per point\n", r.points.size(),
+              r.report.iterations, per_point_ms);
+  RecordProperty("ms_per_point", std::to_string(per_point_ms));
+
+  for (size_t i = 0; i < r.points.size(); ++i) {
+    const PathPoint& p = r.points[i];
+    EXPECT_TRUE(p.stable) << "point " << i;
+    EXPECT_GT(p.stability_margin, 0.0) << "point " << i;
+    if (i > 0) {
+      EXPECT_GT(p.t, r.points[i - 1].t) << "point " << i;
+    }
+    EXPECT_TRUE(p.inputs.isApprox(u0 + p.t * (u1 - u0)));
+    EXPECT_TRUE(p.load.isApprox(F0 + p.t * (F1 - F0)));
+    EXPECT_LE(residual_inf(m, p.inputs, p.load, p.state), 1e-10) << "point " << i;
+  }
+  // The margin of a point is the analysis' (spot check, independently recomputed).
+  const PathPoint& mid = r.points[r.points.size() / 2];
+  EXPECT_NEAR(analyze_forward_state(ForwardEquilibrium(m, mid.inputs, mid.load), mid.state).stability_margin,
+              mid.stability_margin, 1e-12);
+  EXPECT_EQ(r.points.front().t, 0.0);
+  EXPECT_EQ(r.points.back().t, 1.0);
+
+  // The end equals solve_forward restarted from it...
+  ASSERT_TRUE(r.end.has_equilibrium());
+  ASSERT_TRUE(r.end.report.converged()) << r.end.report.message;
+  EXPECT_TRUE(r.end.inputs.isApprox(u1));
+  ForwardSolveOptions fo;
+  fo.guess_state = r.end.state;
+  const ForwardResult again = solve_forward(m, u1, F1, fo);
+  ASSERT_TRUE(again.report.converged()) << again.report.message;
+  EXPECT_LT((again.shape->pose - r.end.shape->pose).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_NEAR(again.analysis.stability_margin, r.end.analysis.stability_margin, 1e-9);
+
+  // ...and an independent natural-parameter sweep (Newton from the previous
+  // solution in t steps of 0.01) reaches the same equilibrium: the path did
+  // not jump to another branch. Both are converged to |r|_inf <= 1e-10 at a
+  // regular, stable point (compliance O(1e-2) m/N): poses agree to ~1e-11.
+  ForwardEquilibrium p(m, u0, F0);
+  std::unique_ptr<ForwardBackend> newton = make_forward_backend("newton");
+  VectorXd x = start.state;
+  for (int k = 1; k <= 100; ++k) {
+    const double t = k / 100.0;
+    p.set_inputs(u0 + t * (u1 - u0));
+    p.set_load(F0 + t * (F1 - F0));
+    ASSERT_TRUE(newton->solve(p, &x).converged()) << "sweep step " << k;
+  }
+  EXPECT_LT((x.segment<3>(p.layout().pose()) - r.end.shape->pose).lpNorm<Eigen::Infinity>(), 1e-9);
+}
+
+TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
+  // Home with axial compliance (so the straight strips' axial forces are
+  // determined and the straight branch is regular) under a compressive
+  // dead load: the straight, symmetric branch goes on through the sway
+  // buckling load 3 pi^2 EI / L^2 (a pitchfork): stability is lost without
+  // a fold.
+  Model model = default_model();
+  model.discretization.axial_compliance = true;
+  auto m = make_manipulator(model);
+  const Inputs home = make_inputs(-0.04, 0.0, 0.0, 0.0, 0.04, 0.0);
+  ForwardResult start = start_at(m, home, Wrench::Zero());
+  ASSERT_TRUE(start.analysis.stable);
+  const PathResult r = follow_path(m, start, home, kFoldEndLoad, PathOptions{});
+  ASSERT_TRUE(r.converged()) << r.message();
+  ASSERT_EQ(r.events.size(), 1u) << r.message();
+  const PathEvent& bp = r.events[0];
+  EXPECT_EQ(bp.type, PathEventType::kBranchPoint);
+  const double EI = model.strips[0].bending_stiffness(), L = model.strips[0].length;
+  const double euler = 3 * M_PI * M_PI * EI / (L * L);
+  std::printf("branch point: fy = %.6f N, 3 pi^2 EI / L^2 = %.6f N, margin %.3g\n", bp.load(1), euler,
+              bp.stability_margin);
+  // The n-R linkage converges to the elastica as O(1/n^2): 0.2 % at n = 20.
+  EXPECT_NEAR(-bp.load(1), euler, 0.01 * euler);
+  EXPECT_LT(std::abs(bp.stability_margin), 1e-5);  // slope ~ 10 per unit s, located to 1e-7
+  // Still the symmetric straight state, stable before, unstable after.
+  EXPECT_LT(std::abs(bp.pose(0)), 1e-9);
+  bool passed = false;
+  for (const PathPoint& p : r.points) {
+    if (p.event == 0) {
+      passed = true;
+      EXPECT_GT(p.dt_ds, 0.1);  // no fold
+      continue;
+    }
+    EXPECT_EQ(p.stable, !passed) << "t = " << p.t;
+  }
+  EXPECT_FALSE(r.end.analysis.stable);
+  EXPECT_EQ(r.end.report.status, SolveStatus::kUnstable);
+}
+
+TEST(Path, SingularStartAtHome) {
+  // Home: parallel straight strips, the singular point of MODEL.md §7 (the
+  // axial forces are not determined; moving the outer drives apart is a
+  // bifurcation, the middle strip must bow one way or the other). The path
+  // must still leave it: first by a natural-parameter step, then onwards.
+  auto m = default_manipulator();
+  const Inputs home = make_inputs(-0.04, 0.0, 0.0, 0.0, 0.04, 0.0);
+  const Inputs spread = make_inputs(-0.06, 0.0, 0.0, 0.0, 0.06, 0.0);
+  ForwardResult start = start_at(m, home, Wrench::Zero());
+  ASSERT_FALSE(start.analysis.wrenches_unique);
+  const PathResult r = follow_path(m, start, spread, Wrench::Zero(), PathOptions{});
+  ASSERT_TRUE(r.converged()) << r.message();
+  EXPECT_NE(r.message().find("singular"), std::string::npos) << r.message();
+  EXPECT_TRUE(r.events.empty()) << r.message();
+  for (size_t i = 0; i < r.points.size(); ++i) {
+    EXPECT_TRUE(r.points[i].stable) << "point " << i;
+    if (i > 0) {
+      EXPECT_GT(r.points[i].t, r.points[i - 1].t);
+    }
+    EXPECT_LE(residual_inf(m, r.points[i].inputs, r.points[i].load, r.points[i].state), 1e-10) << "point " << i;
+  }
+  // The middle strip has bowed (a working mode was chosen), the platform lowered.
+  ASSERT_TRUE(r.end.has_equilibrium());
+  EXPECT_NE(r.end.shape->bending[1], 0);
+  EXPECT_LT(r.end.shape->pose(1), 0.25 - 1e-4);
+  // The end is an equilibrium solve_forward agrees with.
+  ForwardSolveOptions fo;
+  fo.guess_state = r.end.state;
+  const ForwardResult again = solve_forward(m, spread, Wrench::Zero(), fo);
+  ASSERT_TRUE(again.report.converged()) << again.report.message;
+  EXPECT_LT((again.shape->pose - r.end.shape->pose).lpNorm<Eigen::Infinity>(), 1e-9);
+}
+
+TEST(PathOptions, BadOptionsAreRefusedNamingTheValue) {
+  struct Case {
+    std::string field, value;
+    void (*set)(PathOptions&);
+  };
+  const std::vector<Case> cases{
+      {"steps", "0", [](PathOptions& o) { o.steps = 0; }},
+      {"initial_step", "-0.1", [](PathOptions& o) { o.initial_step = -0.1; }},
+      {"max_step", "nan", [](PathOptions& o) { o.max_step = std::nan(""); }},
+      {"min_step", "0", [](PathOptions& o) { o.min_step = 0; }},
+      {"corrector_tolerance", "2", [](PathOptions& o) { o.corrector_tolerance = 2; }},
+      {"max_corrector_iterations", "0", [](PathOptions& o) { o.max_corrector_iterations = 0; }},
+      {"max_turn", "3", [](PathOptions& o) { o.max_turn = 3; }},
+      {"event_tolerance", "-1e-07", [](PathOptions& o) { o.event_tolerance = -1e-7; }},
+      {"event_tolerance", "0.5", [](PathOptions& o) { o.event_tolerance = 0.5; }},
+      {"max_points", "1", [](PathOptions& o) { o.max_points = 1; }},
+      {"time_limit_s", "-5", [](PathOptions& o) { o.time_limit_s = -5; }},
+      {"snap_min_distance", "0", [](PathOptions& o) { o.snap_min_distance = 0; }},
+      {"max_step", "0.001", [](PathOptions& o) { o.max_step = 0.001; }},  // below the initial 1/50
+  };
+  auto m = default_manipulator();
+  ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
+  EXPECT_TRUE(PathOptions{}.validate(nullptr));
+  for (const Case& c : cases) {
+    PathOptions o;
+    c.set(o);
+    std::string why;
+    EXPECT_FALSE(o.validate(&why)) << c.field;
+    EXPECT_NE(why.find(c.field), std::string::npos) << why;
+    EXPECT_NE(why.find(c.value), std::string::npos) << why;
+    try {
+      follow_path(m, start, kFoldInputs, kFoldEndLoad, o);
+      ADD_FAILURE() << "follow_path accepted " << c.field << " = " << c.value;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), why);
+    }
+  }
+  // An unknown snap solver, a start without an equilibrium, a non-finite end.
+  PathOptions o;
+  o.snap_solver = "no-such-solver";
+  try {
+    follow_path(m, start, kFoldInputs, kFoldEndLoad, o);
+    ADD_FAILURE() << "an unknown snap solver was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-solver"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(follow_path(m, ForwardResult{}, kFoldInputs, kFoldEndLoad, PathOptions{}), std::invalid_argument);
+  Inputs bad = kFoldInputs;
+  bad(2) = std::nan("");
+  EXPECT_THROW(follow_path(m, start, bad, kFoldEndLoad, PathOptions{}), std::invalid_argument);
+  EXPECT_THROW(follow_path(m, start, kFoldInputs, Wrench(0, std::numeric_limits<double>::infinity(), 0), PathOptions{}),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace ppcm
