@@ -15,3 +15,7 @@ target_link_libraries(ppcm_inverse_benchmarks PRIVATE ppcm::solvers benchmark::b
 # Compressive loads 0..9 N at near-upright inputs: newton against ipopt.
 add_executable(ppcm_compression_study compression_study.cpp)
 target_link_libraries(ppcm_compression_study PRIVATE ppcm::solvers CLI11::CLI11)
+
+# The working-modes tools: modes, path per point, a cold stable inverse.
+add_executable(ppcm_modes_benchmarks modes_benchmarks.cpp)
+target_link_libraries(ppcm_modes_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)

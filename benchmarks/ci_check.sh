@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Short benchmark run + convergence study, then the floors of floors.json.
+# Short benchmark run (5 repetitions, medians) + convergence study, then the
+# floors of floors.json.
 # Usage: ci_check.sh BIN_DIR
 set -euo pipefail
 bin="$1"
 here="$(cd "$(dirname "$0")" && pwd)"
 out="$(mktemp -d)"
-"$bin/ppcm_forward_benchmarks" --benchmark_min_time=0.05 \
+"$bin/ppcm_forward_benchmarks" --benchmark_min_time=0.05 --benchmark_repetitions=5 \
   --benchmark_filter='^forward/[^/]+/warm/(20|40)$' \
   --benchmark_out="$out/bench.json" --benchmark_out_format=json > "$out/bench.txt"
 "$bin/ppcm_convergence_study" --samples 200 --seed 1 --json "$out/study.json"

@@ -17,15 +17,28 @@ from collections import defaultdict
 
 
 def load_runs(path):
-    """{(backend, start): {n: row}} from the benchmark JSON."""
+    """{(backend, start): {n: row}} from the benchmark JSON. With repetitions,
+    a row is the median of the repetitions' times, and its converged and
+    same_equilibrium counters are the smallest over them (every repetition
+    must have converged to the same equilibrium)."""
     with open(path) as f:
         data = json.load(f)
-    runs = defaultdict(dict)
+    reps = defaultdict(list)
     for b in data["benchmarks"]:
         if b.get("run_type", "iteration") != "iteration":
             continue
-        _, backend, start, n = b["name"].split("/")[:4]
-        runs[(backend, start)][int(n)] = b
+        _, backend, start, n = b["run_name" if "run_name" in b else "name"].split("/")[:4]
+        reps[(backend, start, int(n))].append(b)
+    runs = defaultdict(dict)
+    for (backend, start, n), rows in reps.items():
+        row = dict(rows[0])
+        times = sorted(r["real_time"] for r in rows)
+        row["real_time"] = times[len(times) // 2]
+        row["repetitions"] = len(rows)
+        for counter in ("converged", "same_equilibrium"):
+            if counter in rows[0]:
+                row[counter] = min(r.get(counter, 0) for r in rows)
+        runs[(backend, start)][n] = row
     return data.get("context", {}), runs
 
 
@@ -101,23 +114,33 @@ def check(bench_path, study_path, floors_path):
         study = json.load(f)
     failures = []
     for floor in floors["speedups"]:
-        r = ratio(runs, floor["backend"], floor["start"], floor["n"], floor.get("against", "newton-dense"))
-        label = f"{floor['backend']} vs {floor.get('against', 'newton-dense')} at n = {floor['n']} ({floor['start']})"
+        against = floor.get("against", "newton-dense")
+        r = ratio(runs, floor["backend"], floor["start"], floor["n"], against)
+        label = f"{floor['backend']} vs {against} at n = {floor['n']} ({floor['start']})"
+        rows = [runs.get((b, floor["start"]), {}).get(floor["n"]) for b in (floor["backend"], against)]
+        bad = [b for b, row in zip((floor["backend"], against), rows)
+               if row is not None and not (row.get("converged") == 1 and row.get("same_equilibrium") == 1)]
         if r is None:
             failures.append(f"{label}: not measured")
+        elif bad:
+            failures.append(f"{label}: {', '.join(bad)} did not converge to the same equilibrium in every repetition")
+        elif min(row.get("repetitions", 1) for row in rows) < floors.get("repetitions", 1):
+            failures.append(f"{label}: fewer than {floors['repetitions']} repetitions")
         elif r < floor["min"]:
             failures.append(f"{label}: {r:.3g}x, floor {floor['min']}x")
         else:
             print(f"ok   {label}: {r:.3g}x (floor {floor['min']}x)")
     rates = {row["backend"]: row for row in study["results"]}
-    for backend, minimum in floors["success_rates"].items():
-        row = rates.get(backend)
-        if row is None:
-            failures.append(f"success rate of {backend}: not measured")
-        elif row["success_rate"] < minimum:
-            failures.append(f"success rate of {backend}: {row['success_rate']:.3f}, floor {minimum}")
-        else:
-            print(f"ok   success rate of {backend}: {row['success_rate']:.3f} (floor {minimum})")
+    for key, what in (("success_rates", "success rate"), ("agreement_with_newton", "agreement with newton")):
+        column = "success_rate" if key == "success_rates" else key
+        for backend, minimum in floors.get(key, {}).items():
+            row = rates.get(backend)
+            if row is None:
+                failures.append(f"{what} of {backend}: not measured")
+            elif row[column] < minimum:
+                failures.append(f"{what} of {backend}: {row[column]:.3f}, floor {minimum}")
+            else:
+                print(f"ok   {what} of {backend}: {row[column]:.3f} (floor {minimum})")
     for f in failures:
         print("FAIL " + f)
     return 1 if failures else 0

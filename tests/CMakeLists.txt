@@ -46,11 +46,16 @@ gtest_discover_tests(ppcm_ipopt_tests DISCOVERY_TIMEOUT 60)
 
 # CI's benchmark floors (issue: a slower or less robust solver is noticed).
 # Alone on the machine, so that the ratios are not skewed by other tests.
+# Always registered: without the benchmarks it fails and says why, rather
+# than vanishing from the suite.
 if(PPCM_BUILD_BENCHMARKS)
   add_test(NAME benchmark_floors
            COMMAND bash ${PROJECT_SOURCE_DIR}/benchmarks/ci_check.sh $<TARGET_FILE_DIR:ppcm_forward_benchmarks>)
-  set_tests_properties(benchmark_floors PROPERTIES RUN_SERIAL TRUE TIMEOUT 1800)
+else()
+  add_test(NAME benchmark_floors
+           COMMAND sh -c "echo 'the benchmarks are not built (PPCM_BUILD_BENCHMARKS=OFF): no floor was checked'; exit 1")
 endif()
+set_tests_properties(benchmark_floors PROPERTIES RUN_SERIAL TRUE TIMEOUT 1800)
 
 # The inverse problem's objectives and the compliance sensitivity they use,
 # against the equilibrium analysis and central differences.
@@ -99,3 +104,8 @@ gtest_discover_tests(ppcm_modes_tests DISCOVERY_TIMEOUT 60)
 add_executable(ppcm_path_tests test_path.cpp)
 target_link_libraries(ppcm_path_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_path_tests DISCOVERY_TIMEOUT 60)
+
+# No heap allocation inside a Newton iteration (a counting operator new).
+add_executable(ppcm_allocation_tests test_allocations.cpp)
+target_link_libraries(ppcm_allocation_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_allocation_tests DISCOVERY_TIMEOUT 60)

@@ -43,6 +43,33 @@ TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
   }
 }
 
+// Lowered and symmetric poses: the strips must bow, and the straight start
+// is singular (MODEL.md §7). Every objective's answer must be stable and
+// round-trip: an independent forward solve at the inputs found, started
+// only from the asked pose (--guess-pose: strips clamped there, then
+// released), reaches the asked pose to 1e-8 (residual 1e-10 x |J^-1| ~ 1e2)
+// and is stable.
+TEST(Inverse, LoweredAndSymmetricPosesGetStableAnswersThatRoundTrip) {
+  const Model m = default_model();
+  int checked = 0;
+  for (const Pose& p : {Pose(0.0, 0.245, 0.0), Pose(0.0, 0.24, 0.0), Pose(0.01, 0.235, 0.0), Pose(0.0, 0.23, 0.0)})
+    for (const std::string objective : {"nearest", "min-energy"}) {
+      SCOPED_TRACE(::testing::Message() << objective << " at " << p.transpose());
+      const auto f = make_objective(objective, m, {straight_configuration(m).inputs, {}, 0.01, {}});
+      const InverseResult r = solve_inverse(m, p, Wrench::Zero(), *f, {});
+      ASSERT_TRUE(r.report.converged()) << r.report.message;
+      ForwardSolveOptions o;
+      o.guess_pose = p;
+      const ForwardResult again = solve_forward(m, r.inputs, Wrench::Zero(), o);
+      ASSERT_TRUE(again.report.converged()) << again.report.message;
+      EXPECT_LT((again.state.tail<3>() - p).lpNorm<Eigen::Infinity>(), 1e-8);
+      EXPECT_TRUE(again.analysis.stable);
+      EXPECT_GT(again.analysis.stability_margin, 0.0);
+      ++checked;
+    }
+  EXPECT_EQ(checked, 8);
+}
+
 TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
   // A pose reached by known inputs u: with u as the reference, u is optimal
   // (objective 0), and from start inputs near u (tracking, the use `newton`

@@ -24,6 +24,7 @@ SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::
   SolveGuard finish("newton");
   if (!finish.open(opt, *x, system.num_unknowns())) return finish.report();
   SolveReport& rep = finish.report();
+  rep.history.reserve(opt.max_iterations);  // no allocation inside the iterations
 
   Eigen::VectorXd r, dx, xt, rt;
   if (!system.residual(*x, &r)) return finish(SolveStatus::kNumericalFailure, "the residual cannot be evaluated at the start");

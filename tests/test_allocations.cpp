@@ -1,0 +1,63 @@
+// No heap allocation inside a Newton iteration: every allocation of a
+// forward solve happens when it is set up (workspaces sized once), so two
+// solves of the same problem that take different numbers of iterations
+// allocate exactly as often. Counted by replacing the global operator new
+// in this test executable.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "ppcm/solvers/forward_solve.hpp"
+
+namespace {
+std::atomic<long> allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  ++allocations;
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace ppcm {
+namespace {
+
+TEST(Allocations, NoneInsideANewtonIteration) {
+  const Model m = default_model();
+  const Inputs u = (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
+  const Wrench load(1, -2, 0.05);
+  const ForwardResult ref = solve_forward(m, u, load, {});
+  ASSERT_TRUE(ref.report.converged());
+  const ForwardEquilibrium problem(m, u, load);
+  // Two starts at different distances: different iteration counts.
+  auto start = [&](double scale) {
+    Eigen::VectorXd x = ref.state;
+    for (int i = 0; i < x.size(); ++i) x(i) += scale * (0.1 + std::abs(x(i))) * std::sin(2.3 * i + 1.0);
+    return x;
+  };
+  for (const std::string name : {"newton", "newton-dense"}) {
+    SCOPED_TRACE(name);
+    auto backend = make_forward_backend(name);
+    long counts[2];
+    int iterations[2];
+    int k = 0;
+    for (const double scale : {1e-4, 3e-2}) {
+      Eigen::VectorXd x = start(scale);
+      const long before = allocations.load();
+      const SolveReport rep = backend->solve(problem, &x);
+      counts[k] = allocations.load() - before;
+      iterations[k] = rep.iterations;
+      ASSERT_TRUE(rep.converged()) << rep.message;
+      ++k;
+    }
+    ASSERT_NE(iterations[0], iterations[1]) << "the test needs two iteration counts";
+    EXPECT_EQ(counts[0], counts[1]) << iterations[0] << " and " << iterations[1] << " iterations";
+  }
+}
+
+}  // namespace
+}  // namespace ppcm
