@@ -12,3 +12,4 @@ target_link_libraries(ppcm_cli PUBLIC ppcm::solvers CLI11::CLI11 nlohmann_json::
 
 add_executable(ppcm cli/main.cpp)
 target_link_libraries(ppcm PRIVATE ppcm_cli)
+target_compile_definitions(ppcm PRIVATE PPCM_VERSION="${PROJECT_VERSION}")

@@ -314,4 +314,27 @@ TEST(Cli, ModesPathAndStartOptionsRefuseBadInput) {
   expect_refused("forward " + kMirror + " --guess-pose 0,0.25,0 --guess " + write_file("x.json", "{}"), "--guess");
 }
 
+TEST(Cli, VersionAndEarlyRefusalOfAPoseOutOfReach) {
+  const Outcome v = run("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_EQ(v.out.rfind("ppcm ", 0), 0u) << v.out;
+  // 200 m away: refused before any set-up, even at 5000 segments, with the reason.
+  const Outcome r = run("inverse --pose 200,0,0 --segments 5000 --json");
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "infeasible");
+  EXPECT_NE(j["message"].get<std::string>().find("out of reach"), std::string::npos) << j["message"];
+  EXPECT_TRUE(j["inputs"].is_null());
+}
+
+TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
+  // 0.5 against 0.49: relative asymmetry 7e-7 of |K|, within 1e-3.
+  const Outcome r = run("inverse --pose 0.01,0.24,0.05 --objective target-stiffness "
+                        "--target-stiffness 1000,0.5,0,0.49,20000,0,0,0,50 --json");
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["target_symmetrized"].get<bool>());
+  expect_refused("inverse --pose 0,0.24,0 --objective target-stiffness --target-stiffness 1000,50,0,0,20000,0,0,0,50",
+                 "asymmetry");
+}
+
 }  // namespace

@@ -1,5 +1,7 @@
 #include "commands.hpp"
 
+#include <sstream>
+
 #include <CLI/CLI.hpp>
 #include <Eigen/Eigenvalues>
 
@@ -180,9 +182,21 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
     throw UsageError("--objective target-stiffness needs --target-stiffness k11,...,k33");
   if (a.objective == "max-stiffness" && !a.direction)
     throw UsageError("--objective max-stiffness needs --direction dx,dy,dphi");
+  // A measured or finite-difference stiffness is symmetric only to its own
+  // accuracy: within 1e-3 (relative, Frobenius) it is symmetrised, and the
+  // JSON says so; beyond, it is refused with the size of the asymmetry.
+  double asymmetry = 0.0;
   if (a.target_stiffness) {
     const Eigen::VectorXd k = parse_vector("--target-stiffness", *a.target_stiffness, 9);
-    args.target = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
+    const Eigen::Matrix3d K = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k.data());
+    asymmetry = K.norm() > 0 ? (K - K.transpose()).norm() / K.norm() : 0.0;
+    if (asymmetry > 1e-3) {
+      std::ostringstream os;
+      os << "--target-stiffness must be symmetric (a stiffness is) to 1e-3 relative; '" << *a.target_stiffness
+         << "' has a relative asymmetry " << asymmetry;
+      throw UsageError(os.str());
+    }
+    args.target = 0.5 * (K + K.transpose());
   }
   if (a.direction) args.direction = Eigen::Vector3d(parse_vector("--direction", *a.direction, 3));
   std::unique_ptr<InverseObjective> objective;
@@ -206,8 +220,9 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
   }
   opt.solver = a.solver;
   const InverseResult r = solve_inverse(model, pose, load, *objective, opt);
-  out << (common.json ? inverse_json(model, load, *objective, r).dump() + "\n"
-                      : inverse_text(inverse_json(model, load, *objective, r)));
+  auto j = inverse_json(model, load, *objective, r);
+  if (a.target_stiffness) j["target_symmetrized"] = asymmetry > 0;
+  out << (common.json ? j.dump() + "\n" : inverse_text(j));
   return r.report.converged() ? 0 : 1;
 }
 

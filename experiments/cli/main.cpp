@@ -17,6 +17,7 @@
 int main(int argc, char** argv) {
   using namespace ppcm::cli;
   CLI::App app{"ppcm: kinetostatics of the planar 3-PRFlex parallel continuum manipulator"};
+  app.set_version_flag("--version", "ppcm " PPCM_VERSION);
   app.require_subcommand(1);
   CommonOptions common;
   ForwardArgs fwd;
@@ -53,6 +54,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "ppcm: " << e.what() << "\n";

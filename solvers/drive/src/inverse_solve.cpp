@@ -1,5 +1,6 @@
 #include "ppcm/solvers/inverse_solve.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -60,6 +61,29 @@ SolveReport track_pose(const std::shared_ptr<const Manipulator>& manipulator, co
   return rep;
 }
 
+// Whether every clamp point at `pose` is within a strip length of the
+// segment of its rail the prismatic limits allow (a necessary condition for
+// an equilibrium of inextensible strips; axial compliance stretches a strip
+// by far less than the 1e-3 L allowed here).
+bool within_reach(const Model& m, const Pose& pose, std::string* why) {
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const se2::Vec2 clamp = clamp_frame(m, j, pose).t;
+    const Rail& rail = m.rails[j];
+    const double along = std::clamp((clamp - rail.origin).dot(rail.direction), m.prismatic_limits.min,
+                                    m.prismatic_limits.max);
+    const double distance = (clamp - rail.origin - along * rail.direction).norm();
+    const double length = m.strips[j].length;
+    if (distance > length * (1 + 1e-3)) {
+      std::ostringstream os;
+      os << "the pose is out of reach: the clamp of strip " << j + 1 << " is " << distance
+         << " m from the nearest base position its rail allows, farther than the strip length " << length << " m";
+      *why = os.str();
+      return false;
+    }
+  }
+  return true;
+}
+
 bool within_limits(const Model& m, const Inputs& u, std::string* why) {
   try {
     check_inputs(m, u);
@@ -90,6 +114,11 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
     out.report.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
     return out;
   };
+
+  // 0. A pose no strip can reach is refused before any set-up: each clamp
+  // point must lie within a strip length of some base position on its rail.
+  if (!pose.allFinite()) return finish(SolveStatus::kInfeasible, "the pose is not finite");
+  if (std::string why; !within_reach(model, pose, &why)) return finish(SolveStatus::kInfeasible, why);
 
   // 1-2. A feasible point at the asked pose: track the pose from the
   // equilibrium at the start inputs. The straight start is singular
