@@ -92,13 +92,16 @@ TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
 }
 
 TEST(Inverse, UnreachablePoseIsAFailureWithoutAPoint) {
-  // 0.3 m above the rail: further than a 0.25 m strip reaches.
+  // 0.3 m above the rail: further than a 0.25 m strip reaches, refused
+  // before any solve (no tracking step) with the distance.
   const Model m = default_model();
   NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
   const InverseResult r = solve_inverse(m, Pose(0, 0.3, 0), Wrench::Zero(), nearest, {});
-  EXPECT_FALSE(r.report.converged());
+  EXPECT_EQ(r.report.status, SolveStatus::kInfeasible);
   EXPECT_FALSE(r.has_point);
-  EXPECT_NE(r.report.message.find("could not be reached"), std::string::npos) << r.report.message;
+  EXPECT_EQ(r.tracking_steps, 0);
+  EXPECT_NE(r.report.message.find("out of reach"), std::string::npos) << r.report.message;
+  EXPECT_NE(r.report.message.find("0.3 m"), std::string::npos) << r.report.message;
 }
 
 TEST(Inverse, LimitsThatExcludeTheSolutionAreReported) {

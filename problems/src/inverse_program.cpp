@@ -143,30 +143,34 @@ bool InverseProgram::cost_gradient(const Eigen::VectorXd& y, Eigen::VectorXd* g)
 }
 
 bool InverseProgram::constraints(const Eigen::VectorXd& y, Eigen::VectorXd* c) {
-  if (!same_point(c_known_, c_point_, y)) {
-    c_point_ = y;
-    c_known_ = true;
-    c_ok_ = problem_.evaluate(y, &c_, nullptr, data_) && c_.allFinite();
-    c_inf_ = c_ok_ ? c_.lpNorm<Eigen::Infinity>() : HUGE_VAL;
-    offer_if_both_known();
-  }
-  if (c_ok_) *c = c_;
-  return c_ok_;
+  if (!evaluate_constraints(y, /*jacobian=*/false)) return false;
+  *c = c_;
+  return true;
 }
 
 bool InverseProgram::constraint_jacobian(const Eigen::VectorXd& y, Eigen::MatrixXd* J) {
-  if (!same_point(J_known_, J_point_, y)) {
-    J_point_ = y;
-    J_known_ = true;
-    J_ok_ = problem_.evaluate(y, &c_, &J_, data_) && c_.allFinite() && J_.allFinite();
-    c_point_ = y;  // the constraints come with it
+  if (!evaluate_constraints(y, /*jacobian=*/true)) return false;
+  *J = J_;
+  return true;
+}
+
+bool InverseProgram::evaluate_constraints(const Eigen::VectorXd& y, bool jacobian) {
+  const bool cached = jacobian ? same_point(J_known_, J_point_, y) : same_point(c_known_, c_point_, y);
+  if (!cached) {
+    const bool ok = problem_.evaluate(y, &c_, jacobian ? &J_ : nullptr, data_) && c_.allFinite() &&
+                    (!jacobian || J_.allFinite());
+    c_point_ = y;  // the constraints come with the Jacobian
     c_known_ = true;
-    c_ok_ = J_ok_;
-    c_inf_ = c_ok_ ? c_.lpNorm<Eigen::Infinity>() : HUGE_VAL;
+    c_ok_ = ok;
+    c_inf_ = ok ? c_.lpNorm<Eigen::Infinity>() : HUGE_VAL;
+    if (jacobian) {
+      J_point_ = y;
+      J_known_ = true;
+      J_ok_ = ok;
+    }
     offer_if_both_known();
   }
-  if (J_ok_) *J = J_;
-  return J_ok_;
+  return jacobian ? J_ok_ : c_ok_;
 }
 
 double InverseProgram::residual_inf(const Eigen::VectorXd& y) {

@@ -116,6 +116,7 @@ class InverseProgram {
 
  private:
   void offer_if_both_known();
+  bool evaluate_constraints(const Eigen::VectorXd& y, bool jacobian);  // into c_ (and J_), cached
   InverseVerdict judge_uncached(const Eigen::VectorXd& y);
 
   const InverseEquilibrium& problem_;
