@@ -337,4 +337,22 @@ TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
                  "asymmetry");
 }
 
+TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
+  // 1 ms: far less than the seeded search (~25 ms) or the ramp (~40 ms) needs.
+  const Outcome m = run("modes " + kMirror + " --time-limit 0.001 --json");
+  EXPECT_EQ(m.code, 1) << m.err;
+  const auto jm = nlohmann::json::parse(m.out);
+  EXPECT_EQ(jm["status"], "time_limit");
+  EXPECT_TRUE(jm["modes"].is_array());
+  const Outcome p = run("path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --time-limit 0.001 --json");
+  EXPECT_EQ(p.code, 1) << p.err;
+  const auto jp = nlohmann::json::parse(p.out);
+  EXPECT_EQ(jp["status"], "time_limit");
+  ASSERT_FALSE(jp["events"].empty());
+  EXPECT_EQ(jp["events"].back()["type"], "limit");
+  EXPECT_LT(jp["points"].back()["t"].get<double>(), 1.0);
+  expect_refused("modes " + kMirror + " --time-limit 0", "--time-limit");
+  expect_refused("path " + kMirror + " --to-load 0,-1,0 --time-limit nan", "--time-limit");
+}
+
 }  // namespace

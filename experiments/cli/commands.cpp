@@ -104,7 +104,18 @@ void add_modes_options(CLI::App* cmd, ModesArgs& a) {
   cmd->add_option("--solver", a.solver,
                   "forward backend (deflation with newton, newton-dense): " + choices(forward_backend_names()))
       ->capture_default_str();
+  cmd->add_option("--time-limit", a.time_limit, "S [s]: stop starting new solves after S, return what was found");
 }
+
+namespace {
+// --time-limit S: a positive, finite number of seconds.
+double parse_time_limit(const std::optional<std::string>& text) {
+  if (!text) return 0.0;
+  const double s = parse_number("--time-limit", *text);
+  if (!(s > 0)) throw UsageError("--time-limit must be > 0 s (got '" + *text + "')");
+  return s;
+}
+}  // namespace
 
 int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& a, std::ostream& out) {
   const Inputs u = parse_vector("--inputs", a.inputs, 6);
@@ -113,10 +124,11 @@ int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& 
   check_solver(a.solver);
   ModesOptions opt;
   opt.solver = a.solver;
+  opt.time_limit_s = parse_time_limit(a.time_limit);
   const ModesResult r = find_modes(model, u, load, opt);
   const auto j = modes_json(model, r);
   out << (common.json ? j.dump() + "\n" : modes_text(j));
-  return r.found() ? 0 : 1;
+  return r.found() && !r.time_limit_reached ? 0 : 1;
 }
 
 void add_path_options(CLI::App* cmd, PathArgs& a) {
@@ -125,6 +137,7 @@ void add_path_options(CLI::App* cmd, PathArgs& a) {
   cmd->add_option("--to-inputs", a.to_inputs, "U1: the inputs at t = 1 (default U0)");
   cmd->add_option("--to-load", a.to_load, "F1: the load at t = 1 (default F0)");
   cmd->add_option("--steps", a.steps, "nominal steps of the continuation (default 50)");
+  cmd->add_option("--time-limit", a.time_limit, "S [s]: end the path after S (exit 1, a limit event)");
   add_start_options(cmd, a.start);
 }
 
@@ -138,6 +151,7 @@ int run_path(const Model& model, const CommonOptions& common, const PathArgs& a,
   const Wrench f1 = a.to_load ? Wrench(parse_vector("--to-load", *a.to_load, 3)) : f0;
   PathOptions opt;
   if (a.steps) opt.steps = parse_int("--steps", *a.steps, 1, 100000);
+  opt.time_limit_s = parse_time_limit(a.time_limit);
   const ForwardResult start = start_equilibrium(model, u0, f0, a.start);
   if (!start.report.converged()) {
     nlohmann::ordered_json j;

@@ -40,6 +40,7 @@ struct ModesArgs {
   std::string inputs;
   std::optional<std::string> load;
   std::string solver = "newton";
+  std::optional<std::string> time_limit;
 };
 
 struct PathArgs {
@@ -48,6 +49,7 @@ struct PathArgs {
   std::optional<std::string> to_inputs;
   std::optional<std::string> to_load;
   std::optional<std::string> steps;
+  std::optional<std::string> time_limit;
   StartArgs start;
 };
 

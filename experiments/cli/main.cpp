@@ -79,7 +79,9 @@ int main(int argc, char** argv) {
     std::cerr << "ppcm: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {
+    // Still one JSON object with --json: a script reading stdout gets a status.
     std::cerr << "ppcm: internal error: " << e.what() << "\n";
+    if (common.json) std::cout << nlohmann::json{{"status", "internal_error"}, {"message", e.what()}}.dump() << "\n";
     return 1;
   }
   return 2;

@@ -32,7 +32,8 @@ std::string signs(const ojson& b) {
 
 ojson modes_json(const Model& model, const ModesResult& r) {
   ojson j;
-  j["status"] = to_string(r.status);
+  // --time-limit: status time_limit, with what was found so far.
+  j["status"] = r.time_limit_reached ? "time_limit" : to_string(r.status);
   j["message"] = r.message;
   j["inputs"] = vec(r.inputs);
   j["load"] = vec(r.load);
@@ -68,7 +69,7 @@ std::string modes_text(const ojson& j) {
 
 ojson path_json(const Model& model, const PathResult& r) {
   ojson j;
-  j["status"] = to_string(r.report.status);
+  j["status"] = r.time_limit_reached ? "time_limit" : to_string(r.report.status);
   j["message"] = r.report.message;
   ojson points = ojson::array();
   for (const PathPoint& p : r.points) {
