@@ -185,7 +185,15 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   // across the redundancy: another working mode of the strips).
   const Eigen::VectorXd y_feasible = y;
   SolveReport rep = backend->solve(problem, objective, &y);
-  if (rep.converged() && !analyze_inverse_point(problem, y).stable) {
+  // The round trip at y: a forward solve at the inputs found, from the
+  // inverse state, analysed (its stability decides on the search below).
+  const auto round_trip = [&] {
+    const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
+    Eigen::VectorXd x = problem.forward_state_of(y);
+    return equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
+  };
+  if (rep.converged()) out.equilibrium = round_trip();
+  if (out.equilibrium.has_equilibrium() && !out.equilibrium.analysis.stable) {
     MultistartOptions search;
     search.samples = kStableSearchSamples;
     InverseBackendOptions walk = opt.backend;
@@ -200,6 +208,7 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
       rep = stable;
       rep.message = "the first optimum was unstable; a search over " + std::to_string(search.samples) +
                     " seeds found a stable one: " + stable.message;
+      out.equilibrium = round_trip();
     }
   }
   out.report.iterations = rep.iterations;
@@ -214,9 +223,6 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   // 4. Checks: limits, round trip, stability, and the request itself.
   std::string why;
   if (!within_limits(model, out.inputs, &why)) return finish(SolveStatus::kInfeasible, "the optimum violates the limits: " + why);
-  const ForwardEquilibrium forward = problem.forward_at(out.inputs);
-  Eigen::VectorXd x = problem.forward_state_of(y);
-  out.equilibrium = equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
   if (!out.equilibrium.report.converged())
     return finish(SolveStatus::kNumericalFailure, "the round trip failed: " + out.equilibrium.report.message);
   out.pose_error = out.equilibrium.state.segment<3>(FL.pose()) - pose;

@@ -29,8 +29,7 @@ struct InverseBackendEntry {
   bool thread_safe = true;
   std::function<std::unique_ptr<InverseBackend>(const InverseBackendOptions&)> make;
 
-  // What it needs of an objective, as the backend itself says.
-  ObjectiveForms required_forms() const { return make(defaults)->required_forms(); }
+  // Whether it can take the objective, as the backend itself says.
   bool supports(const InverseObjective& objective) const { return make(defaults)->supports(objective); }
 };
 
