@@ -19,3 +19,11 @@ target_link_libraries(ppcm_compression_study PRIVATE ppcm::solvers CLI11::CLI11)
 # The working-modes tools: modes, path per point, a cold stable inverse.
 add_executable(ppcm_modes_benchmarks modes_benchmarks.cpp)
 target_link_libraries(ppcm_modes_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+
+# Attainable target stiffnesses: the global search against each local solve.
+add_executable(ppcm_stiffness_study stiffness_study.cpp)
+target_link_libraries(ppcm_stiffness_study PRIVATE ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# Stiffness shaping: the cold global search, warm tracking, the attainable range.
+add_executable(ppcm_stiffness_benchmarks stiffness_benchmarks.cpp)
+target_link_libraries(ppcm_stiffness_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)

@@ -6,6 +6,7 @@ add_library(ppcm_cli STATIC
   cli/inverse_output.cpp
   cli/guess_file.cpp
   cli/modes_path_output.cpp
+  cli/stiffness_range_output.cpp
 )
 target_include_directories(ppcm_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(ppcm_cli PUBLIC ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)

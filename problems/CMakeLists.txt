@@ -12,6 +12,7 @@ add_library(ppcm_problems
   src/start_guess.cpp
   src/inverse_program.cpp
   src/equilibrium_shape.cpp
+  src/wrench_chart.cpp
 )
 add_library(ppcm::problems ALIAS ppcm_problems)
 target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

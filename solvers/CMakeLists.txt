@@ -40,6 +40,13 @@ add_library(ppcm_solvers
   drive/src/multistart.cpp
   drive/src/modes.cpp
   drive/src/path.cpp
+  drive/src/chart_walker.cpp
+  drive/src/chart_refinement.cpp
+  drive/src/redundancy_sampling.cpp
+  drive/src/global_search.cpp
+  drive/src/stiffness_range.cpp
+  drive/src/inverse_tracking.cpp
+  drive/src/stiffness_targets.cpp
 )
 add_library(ppcm::solvers ALIAS ppcm_solvers)
 target_include_directories(ppcm_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/drive/include)

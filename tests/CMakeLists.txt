@@ -33,6 +33,13 @@ add_executable(ppcm_problem_tests test_problem_jacobians.cpp)
 target_link_libraries(ppcm_problem_tests PRIVATE ppcm::problems GTest::gtest_main)
 gtest_discover_tests(ppcm_problem_tests DISCOVERY_TIMEOUT 60)
 
+# The redundancy at a held pose: the wrench chart's shooting against the
+# forward solve and central differences, the sampling of every working mode
+# and the global stiffness search built on it.
+add_executable(ppcm_redundancy_tests test_wrench_chart.cpp test_stiffness_search.cpp)
+target_link_libraries(ppcm_redundancy_tests PRIVATE ppcm::solvers GTest::gtest_main)
+gtest_discover_tests(ppcm_redundancy_tests DISCOVERY_TIMEOUT 60)
+
 # The NLopt backends (energy form) against newton-dense.
 add_executable(ppcm_nlopt_tests test_nlopt_backend.cpp)
 target_link_libraries(ppcm_nlopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
@@ -109,3 +116,38 @@ gtest_discover_tests(ppcm_path_tests DISCOVERY_TIMEOUT 60)
 add_executable(ppcm_allocation_tests test_allocations.cpp)
 target_link_libraries(ppcm_allocation_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_allocation_tests DISCOVERY_TIMEOUT 60)
+
+# Issue 13, reliability. Fuzzing (seeded, the case counts in the log of
+# `ctest -V` or `--output-on-failure`): model files through the parser
+# in-process, and the tool as a process with mutated command lines, model
+# and --guess files.
+add_executable(ppcm_fuzz_tests test_fuzz.cpp)
+target_link_libraries(ppcm_fuzz_tests PRIVATE ppcm::core GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(ppcm_fuzz_tests PRIVATE PPCM_BINARY="$<TARGET_FILE:ppcm>")
+add_dependencies(ppcm_fuzz_tests ppcm)
+gtest_discover_tests(ppcm_fuzz_tests DISCOVERY_TIMEOUT 60)
+
+# Stability against the energy's finite-difference Hessian on the closure
+# manifold and the sway buckling load; README claims that had no test that
+# could fail (eq. 10 with other radii, the axial stiffness by differences,
+# Newton without K_J).
+add_executable(ppcm_reliability_tests test_stability.cpp test_readme_claims.cpp)
+target_link_libraries(ppcm_reliability_tests PRIVATE ppcm::solvers GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(ppcm_reliability_tests PRIVATE PPCM_BINARY="$<TARGET_FILE:ppcm>")
+add_dependencies(ppcm_reliability_tests ppcm)
+gtest_discover_tests(ppcm_reliability_tests DISCOVERY_TIMEOUT 60)
+
+# libFuzzer on the model parser: only with clang (-fsanitize=fuzzer is
+# clang's). The parser's sources are compiled into the target itself so that
+# libFuzzer's coverage instrumentation sees them. Usage: fuzz_model_parser.cpp.
+# ctest runs 20000 inputs from the default model with a fixed seed.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_executable(ppcm_model_fuzzer fuzz_model_parser.cpp
+                 ${PROJECT_SOURCE_DIR}/core/src/model_json.cpp ${PROJECT_SOURCE_DIR}/core/src/default_model.cpp)
+  target_include_directories(ppcm_model_fuzzer PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
+  target_link_libraries(ppcm_model_fuzzer PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+  target_compile_options(ppcm_model_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(ppcm_model_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  add_test(NAME ppcm_model_fuzzer_short
+           COMMAND sh -c "d=$(mktemp -d) && $<TARGET_FILE:ppcm> model > $d/default.json && $<TARGET_FILE:ppcm_model_fuzzer> -seed=1 -runs=20000 $d; s=$?; rm -rf $d; exit $s")
+endif()

@@ -356,3 +356,54 @@ TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
 }
 
 }  // namespace
+
+// stiffness-range: the INTERFACE keys, each extreme ordered and its inputs
+// within the limits; the greatest along x is what `inverse --objective
+// max-stiffness --direction 1,0,0` reaches (both are polished optima of the
+// same compliance: 1e-6 relative covers their stationarity tolerances).
+TEST(Cli, StiffnessRangeBracketsTheMaxStiffnessInverse) {
+  const Outcome r = run("stiffness-range --pose 0,0.2,0 --direction 1,1,0 --json");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"status", "message", "pose", "load", "directions"}) EXPECT_TRUE(j.contains(key)) << key;
+  ASSERT_EQ(j["directions"].size(), 4u);
+  for (const auto& d : j["directions"]) {
+    EXPECT_GT(d["min"].get<double>(), 0.0);
+    EXPECT_LT(d["min"].get<double>(), d["max"].get<double>());
+    for (const char* key : {"min_inputs", "max_inputs"}) {
+      ASSERT_EQ(d[key].size(), 6u);
+      for (int k = 0; k < 6; ++k) EXPECT_LE(std::abs(d[key][k].get<double>()), k % 2 ? 2.0944 : 0.2);
+    }
+  }
+  const Outcome m = run("inverse --pose 0,0.2,0 --objective max-stiffness --direction 1,0,0 --json");
+  ASSERT_EQ(m.code, 0) << m.out;
+  const auto i = nlohmann::json::parse(m.out);
+  EXPECT_EQ(i["search"]["strategy"], "global");
+  const double k_inverse = 1.0 / i["compliance"][0][0].get<double>();
+  EXPECT_GE(j["directions"][0]["max"].get<double>(), k_inverse * (1 - 1e-6));
+  expect_refused("stiffness-range --pose 0,0.2,0 --direction 0,0,0", "--direction");
+  const Outcome far = run("stiffness-range --pose 0,5,0 --json");  // refused before any sampling
+  EXPECT_EQ(far.code, 1);
+  EXPECT_NE(nlohmann::json::parse(far.out)["message"].get<std::string>().find("out of reach"), std::string::npos);
+  expect_refused("stiffness-range --pose 0,0.2", "--pose");
+}
+
+// An unattainable target: exit 1, the nearest attainable point with its
+// relative error per principal direction (the largest of which is what the
+// message states), and --search local runs no global search.
+TEST(Cli, AnUnattainableTargetGivesTheNearestAttainable) {
+  const Outcome r = run("inverse --pose 0,0.2,0 --objective target-stiffness --target-stiffness 3000,0,0,0,3000,0,0,0,3 --json");
+  ASSERT_EQ(r.code, 1) << r.out << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "infeasible");
+  EXPECT_FALSE(j["meets_request"].get<bool>());
+  ASSERT_TRUE(j["stable"].get<bool>());
+  ASSERT_EQ(j["target_relative_errors"].size(), 3u);
+  double largest = 0;
+  for (const auto& e : j["target_relative_errors"]) largest = std::max(largest, std::abs(e.get<double>()));
+  EXPECT_GT(largest, 0.01);
+  EXPECT_EQ(j["search"]["strategy"], "global");
+  const Outcome local = run("inverse --pose 0,0.2,0 --objective nearest --search local --json");
+  EXPECT_EQ(nlohmann::json::parse(local.out)["search"]["strategy"], "local");
+  expect_refused("inverse --pose 0,0.2,0 --search everywhere", "--search");
+}

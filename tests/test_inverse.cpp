@@ -1,15 +1,45 @@
 // The redundant inverse problem end to end: the inputs found, solved
 // forward, give the asked pose; failures are reported as failures.
+#include <algorithm>
 #include <cmath>
+#include <iostream>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
+#include "ppcm/solvers/modes.hpp"
 
 namespace ppcm {
 namespace {
+
+// The inputs found, solved forward independently of the inverse state, must
+// hold a stable equilibrium at the asked pose, to 1e-8 (the forward
+// residual's 1e-10 times |J^-1| ~ 1e2). First from the asked pose only (as
+// --guess-pose: the strips clamped there in each of 8 bows, then the
+// platform released); where that lands on another working mode of the same
+// inputs, among every equilibrium find_modes finds at them (seeded with the
+// asked pose too). Wrong inputs would hold the platform elsewhere.
+void expect_forward_reaches(const Model& m, const InverseResult& r, const Pose& asked, const Wrench& load) {
+  auto at_asked = [&](const ForwardResult& f) {
+    return f.report.converged() && f.analysis.stable && (f.state.tail<3>() - asked).lpNorm<Eigen::Infinity>() < 1e-8;
+  };
+  ForwardSolveOptions o;
+  o.guess_pose = asked;
+  const ForwardResult f = solve_forward(m, r.inputs, load, o);
+  if (at_asked(f)) return;
+  ModesOptions search;
+  search.guess_poses = {asked};
+  const ModesResult modes = find_modes(m, r.inputs, load, search);
+  const bool found = std::any_of(modes.modes.begin(), modes.modes.end(), at_asked);
+  std::cout << "[inverse] at " << asked.transpose() << " --guess-pose reached another equilibrium; the asked pose "
+            << (found ? "is" : "is not") << " among the " << modes.modes.size() << " equilibria found\n";
+  const Pose reached = f.has_equilibrium() ? Pose(f.state.tail<3>()) : Pose::Constant(NAN);
+  EXPECT_TRUE(found) << "asked " << asked.transpose() << "; --guess-pose reached " << reached.transpose() << "; "
+                     << modes.message;
+}
 
 const std::vector<Pose> kPoses = {
     Pose(0.005, 0.245, 0.02), Pose(0.01, 0.24, 0.05), Pose(-0.02, 0.235, -0.1), Pose(0.03, 0.22, 0.2),
@@ -20,35 +50,25 @@ TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
   const Model m = default_model();
   const Inputs home = straight_configuration(m).inputs;
   NearestObjective nearest(home, characteristic_length(m));
+  int checked = 0;
   for (const std::string solver : {"newton", "ipopt"})
   for (const Pose& p : kPoses) {
     InverseSolveOptions o;
     o.solver = solver;
     const InverseResult r = solve_inverse(m, p, Wrench::Zero(), nearest, o);
     ASSERT_TRUE(r.report.converged()) << solver << " at " << p.transpose() << ": " << r.report.message;
-    // Forward at the inputs found, from continuation (not from the inverse
-    // state): the same pose to the forward tolerance (residual 1e-10 times
-    // |J^-1| ~ 1e2 gives 1e-8).
-    const ForwardResult f = solve_forward(m, r.inputs, Wrench::Zero(), {});
-    ASSERT_TRUE(f.report.converged()) << f.report.message;
-    const Pose achieved = f.state.tail<3>();
-    if ((achieved - p).lpNorm<Eigen::Infinity>() > 1e-7) {
-      // Continuation may land on another equilibrium of the same inputs
-      // (another working mode); the inverse state itself must round-trip.
-      EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << p.transpose();
-    }
-    EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << p.transpose();
-    EXPECT_TRUE(r.equilibrium.analysis.stable);
+    // Not from continuation: that may land on another working mode of the
+    // same inputs, and then proves nothing either way.
+    expect_forward_reaches(m, r, p, Wrench::Zero());
     EXPECT_NO_THROW(check_inputs(m, r.inputs));
+    ++checked;
   }
+  EXPECT_EQ(checked, 2 * static_cast<int>(kPoses.size()));
 }
 
 // Lowered and symmetric poses: the strips must bow, and the straight start
 // is singular (MODEL.md §7). Every objective's answer must be stable and
-// round-trip: an independent forward solve at the inputs found, started
-// only from the asked pose (--guess-pose: strips clamped there, then
-// released), reaches the asked pose to 1e-8 (residual 1e-10 x |J^-1| ~ 1e2)
-// and is stable.
+// round-trip (expect_forward_reaches).
 TEST(Inverse, LoweredAndSymmetricPosesGetStableAnswersThatRoundTrip) {
   const Model m = default_model();
   int checked = 0;
@@ -58,13 +78,7 @@ TEST(Inverse, LoweredAndSymmetricPosesGetStableAnswersThatRoundTrip) {
       const auto f = make_objective(objective, m, {straight_configuration(m).inputs, {}, 0.01, {}});
       const InverseResult r = solve_inverse(m, p, Wrench::Zero(), *f, {});
       ASSERT_TRUE(r.report.converged()) << r.report.message;
-      ForwardSolveOptions o;
-      o.guess_pose = p;
-      const ForwardResult again = solve_forward(m, r.inputs, Wrench::Zero(), o);
-      ASSERT_TRUE(again.report.converged()) << again.report.message;
-      EXPECT_LT((again.state.tail<3>() - p).lpNorm<Eigen::Infinity>(), 1e-8);
-      EXPECT_TRUE(again.analysis.stable);
-      EXPECT_GT(again.analysis.stability_margin, 0.0);
+      expect_forward_reaches(m, r, p, Wrench::Zero());
       ++checked;
     }
   EXPECT_EQ(checked, 8);
@@ -89,6 +103,7 @@ TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
   ASSERT_TRUE(r.report.converged()) << r.report.message;
   EXPECT_LT((r.inputs - u).lpNorm<Eigen::Infinity>(), 1e-6);
   EXPECT_LT(r.objective_value, 1e-10);
+  expect_forward_reaches(m, r, f.state.tail<3>(), Wrench(0.3, -0.5, 0.01));
 }
 
 TEST(Inverse, UnreachablePoseIsAFailureWithoutAPoint) {
@@ -132,10 +147,12 @@ Known known_equilibrium() {
   return k;
 }
 
-// |K_t^-1/2 K K_t^-1/2 - I|_F, through tr((K_t^-1 K - I)^2).
+// The relative error of K against the target in every direction: the
+// largest |eigenvalue - 1| of K_t^-1/2 K K_t^-1/2 (K symmetrised).
 double relative_stiffness_error(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target) {
-  const Eigen::Matrix3d D = target.inverse() * K - Eigen::Matrix3d::Identity();
-  return std::sqrt(std::max(0.0, (D * D).trace()));
+  const Eigen::Matrix3d T = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(target).operatorInverseSqrt();
+  const Eigen::Matrix3d M = T * (0.5 * (K + K.transpose())) * T;
+  return (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M).eigenvalues().array() - 1).abs().maxCoeff();
 }
 
 TEST(Inverse, EveryObjectiveRoundTrips) {
@@ -145,14 +162,17 @@ TEST(Inverse, EveryObjectiveRoundTrips) {
   objectives.push_back(make_min_energy_objective());
   objectives.push_back(make_max_stiffness_objective(Eigen::Vector3d(1, 0, 0), l));
   objectives.push_back(make_target_stiffness_objective(k.K));
+  int checked = 0;
   for (const Pose& p : {k.pose, Pose(0.01, 0.24, 0.05)})
     for (const auto& objective : objectives) {
-      const InverseResult r = solve_inverse(k.model, p, Wrench::Zero(), *objective, {});
       if (objective->name() == "target-stiffness" && p != k.pose) continue;  // the target belongs to k.pose
-      ASSERT_TRUE(r.report.converged()) << objective->name() << " at " << p.transpose() << ": " << r.report.message;
-      EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8) << objective->name();
-      EXPECT_TRUE(r.equilibrium.analysis.stable) << objective->name();
+      SCOPED_TRACE(::testing::Message() << objective->name() << " at " << p.transpose());
+      const InverseResult r = solve_inverse(k.model, p, Wrench::Zero(), *objective, {});
+      ASSERT_TRUE(r.report.converged()) << r.report.message;
+      expect_forward_reaches(k.model, r, p, Wrench::Zero());
+      ++checked;
     }
+  EXPECT_EQ(checked, 5);
 }
 
 TEST(Inverse, AKnownStiffnessIsRecovered) {
@@ -164,6 +184,7 @@ TEST(Inverse, AKnownStiffnessIsRecovered) {
   ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
   // K within 1 % in every direction, measured relative to the target.
   EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, k.K), 0.01);
+  expect_forward_reaches(k.model, r, k.pose, Wrench::Zero());
 }
 
 TEST(Inverse, TheSamePoseHoldsLateralStiffnessesTenTimesApart) {
@@ -183,6 +204,8 @@ TEST(Inverse, TheSamePoseHoldsLateralStiffnessesTenTimesApart) {
   ASSERT_TRUE(b.has_point && b.equilibrium.report.converged()) << b.report.message;
   ASSERT_LT(b.pose_error.lpNorm<Eigen::Infinity>(), 1e-8);
   ASSERT_TRUE(b.equilibrium.analysis.stable);
+  expect_forward_reaches(m, a, pose, Wrench::Zero());
+  expect_forward_reaches(m, b, pose, Wrench::Zero());
   const double kxx_stiff = (*a.equilibrium.analysis.stiffness)(0, 0), kxx_soft = (*b.equilibrium.analysis.stiffness)(0, 0);
   EXPECT_GT(kxx_stiff / kxx_soft, 10.0) << kxx_stiff << " vs " << kxx_soft;
 }

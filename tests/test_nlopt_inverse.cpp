@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "ppcm/core/configuration.hpp"
@@ -76,6 +77,7 @@ void expect_no_feasible_descent(const InverseEquilibrium& problem, const Inverse
   auto newton = make_inverse_backend("newton", walk);
   Eigen::VectorXd lower, upper;
   problem.bounds(&lower, &upper);
+  int compared = 0;
   for (int i = 0; i < 6; ++i) {
     for (double sign : {-1.0, 1.0}) {
       Inputs target = y.head<6>();
@@ -88,8 +90,21 @@ void expect_no_feasible_descent(const InverseEquilibrium& problem, const Inverse
         continue;  // outside the limits: not a competitor
       EXPECT_GE(value_of(objective, problem, neighbour), f - 1e-12)
           << objective.name() << ": input " << i << (sign > 0 ? " +" : " -");
+      ++compared;
     }
   }
+  // Some neighbours must have been feasible competitors, or nothing was shown.
+  EXPECT_GT(compared, 0) << objective.name() << ": every neighbour was skipped";
+}
+
+// The relative error of K against the target in every direction: the
+// largest |eigenvalue - 1| of K_t^-1/2 K K_t^-1/2 (K symmetrised). A norm
+// bound |K - K_t| <= 1 % |K| would only see the stiffest directions, which
+// dominate |K|.
+double relative_stiffness_error(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target) {
+  const Eigen::Matrix3d T = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(target).operatorInverseSqrt();
+  const Eigen::Matrix3d M = T * (0.5 * (K + K.transpose())) * T;
+  return (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M).eigenvalues().array() - 1).abs().maxCoeff();
 }
 
 TEST(NloptInverse, NearestAgreesWithNewtonAndRoundTrips) {
@@ -226,7 +241,7 @@ TEST(NloptInverse, AnAttainableTargetStiffnessIsFoundAgain) {
   // K of a known stable equilibrium (inputs u, loaded) as the target at its
   // pose: the global search from a cold start must reach it. The
   // inputs may differ from u (another equilibrium with the same K would do);
-  // the achieved K must be within 1 % (Frobenius, relative).
+  // the achieved K must be within 1 % of it in every direction.
   const Model m = default_model();
   const Wrench load(0.3, -0.5, 0.01);
   for (const Inputs& u : {(Inputs() << -0.05, 0.1, 0.01, -0.05, 0.06, 0.08).finished(),
@@ -243,7 +258,8 @@ TEST(NloptInverse, AnAttainableTargetStiffnessIsFoundAgain) {
     ASSERT_TRUE(r.report.converged()) << r.report.message;
     EXPECT_LT(r.objective_value, 1e-8);  // measured 1e-24: the target itself
     ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
-    EXPECT_LT((*r.equilibrium.analysis.stiffness - K).norm(), 0.01 * K.norm());
+    // Within 1 % in every direction (the README's claim).
+    EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, K), 0.01);
     EXPECT_LT(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8);
   }
 }
@@ -264,7 +280,8 @@ TEST(NloptInverse, TargetStiffnessFromNearbyInputsConvergesLocally) {
   const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
   ASSERT_TRUE(r.report.converged()) << r.report.message;
   EXPECT_LT(r.objective_value, 1e-8);
-  EXPECT_LT((*r.equilibrium.analysis.stiffness - *f.analysis.stiffness).norm(), 0.01 * f.analysis.stiffness->norm());
+  ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
+  EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, *f.analysis.stiffness), 0.01);
 }
 
 TEST(NloptInverse, AnExhaustedBudgetIsReportedWithTheBestFeasiblePoint) {

@@ -151,6 +151,17 @@ void validate_model(const Model& m, bool shared_links) {
     check_positive(m.strips[i].width, p + ".width");
     check_positive(m.strips[i].thickness, p + ".thickness");
     check_positive(m.strips[i].youngs_modulus, p + ".youngs_modulus");
+    // Each value can be finite while E w t^3 / 12 overflows or underflows
+    // (t = 1e308, t = 1e-200): the joint stiffnesses, up to EI / (L / 5000)
+    // at the finest discretisation, must be finite and positive too.
+    const StripProperties& s = m.strips[i];
+    const double finest_segment = s.length / 5000;
+    if (!(std::isfinite(s.bending_stiffness() / finest_segment) && s.bending_stiffness() > 0))
+      fail(p + ": the bending stiffness E w t^3 / 12 per segment length must be finite and > 0 (got EI = " +
+           fmt(s.bending_stiffness()) + " N m^2, L = " + fmt(s.length) + " m)");
+    if (!(std::isfinite(s.axial_stiffness() / finest_segment) && s.axial_stiffness() > 0))
+      fail(p + ": the axial stiffness E w t per segment length must be finite and > 0 (got EA = " +
+           fmt(s.axial_stiffness()) + " N, L = " + fmt(s.length) + " m)");
   }
   for (int i = 0; i < kNumLimbs; ++i) {
     const std::string p = index_path("rails", i);

@@ -16,6 +16,8 @@
 #include "guess_file.hpp"
 #include "inverse_output.hpp"
 #include "modes_path_output.hpp"
+#include "stiffness_range_output.hpp"
+#include "ppcm/solvers/stiffness_range.hpp"
 #include "ppcm/solvers/modes.hpp"
 #include "ppcm/solvers/path.hpp"
 
@@ -178,6 +180,10 @@ void add_inverse_options(CLI::App* cmd, InverseArgs& a) {
   cmd->add_option("--direction", a.direction, "dx,dy,dphi");
   cmd->add_option("--start-inputs", a.start_inputs, "q1,psi1,...,psi3");
   cmd->add_option("--solver", a.solver, "inverse backend (default ipopt): " + choices(inverse_backend_names()));
+  cmd->add_option("--search", a.search,
+                  "auto|local|global: global samples the whole redundancy at the pose and refines the best "
+                  "(auto: global for the stiffness objectives)")
+      ->capture_default_str();
 }
 
 int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& a, std::ostream& out) {
@@ -233,10 +239,58 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
     }
   }
   opt.solver = a.solver;
+  if (a.search == "auto") opt.search = InverseSearch::kAuto;
+  else if (a.search == "local") opt.search = InverseSearch::kLocal;
+  else if (a.search == "global") opt.search = InverseSearch::kGlobal;
+  else throw UsageError("--search takes auto, local or global (got '" + a.search + "')");
   const InverseResult r = solve_inverse(model, pose, load, *objective, opt);
   auto j = inverse_json(model, load, *objective, r);
-  if (a.target_stiffness) j["target_symmetrized"] = asymmetry > 0;
+  if (a.target_stiffness) {
+    j["target_symmetrized"] = asymmetry > 0;
+    // How far the stiffness reached is from the target, per principal
+    // direction: the nearest attainable one when the target is not met.
+    const ForwardResult& e = r.equilibrium;
+    if (e.has_equilibrium() && e.analysis.stiffness) {
+      const StiffnessMismatch m = stiffness_mismatch(*e.analysis.stiffness, *args.target);
+      nlohmann::ordered_json dirs = nlohmann::ordered_json::array();
+      for (int k = 0; k < 3; ++k) dirs.push_back({m.directions(0, k), m.directions(1, k), m.directions(2, k)});
+      j["target_relative_errors"] = {m.relative_errors(0), m.relative_errors(1), m.relative_errors(2)};
+      j["target_principal_directions"] = dirs;
+    } else {
+      j["target_relative_errors"] = nullptr;
+      j["target_principal_directions"] = nullptr;
+    }
+  }
   out << (common.json ? j.dump() + "\n" : inverse_text(j));
+  return r.report.converged() ? 0 : 1;
+}
+
+}  // namespace ppcm::cli
+
+namespace ppcm::cli {
+
+void add_stiffness_range_options(CLI::App* cmd, StiffnessRangeArgs& a) {
+  cmd->add_option("--pose", a.pose, "x,y,phi [m, rad]")->required();
+  cmd->add_option("--load", a.load, "fx,fy,mz [N, N m]");
+  cmd->add_option("--direction", a.direction, "dx,dy,dphi: a fourth direction besides x, y and phi");
+  cmd->add_flag("--samples", a.samples,
+                "also list every stable sampled equilibrium (inputs, limb order, bending, stiffness)");
+}
+
+int run_stiffness_range(const Model& model, const CommonOptions& common, const StiffnessRangeArgs& a,
+                        std::ostream& out) {
+  const Pose pose = parse_vector("--pose", a.pose, 3);
+  const Wrench load = parse_load(a.load, "--load");
+  std::vector<Eigen::Vector3d> directions = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                                             Eigen::Vector3d::UnitZ()};
+  if (a.direction) {
+    const Eigen::Vector3d d = parse_vector("--direction", *a.direction, 3);
+    if (d.norm() == 0) throw UsageError("--direction must not be zero (got '" + *a.direction + "')");
+    directions.push_back(d);
+  }
+  const StiffnessRangeResult r = stiffness_range(model, pose, load, directions);
+  const auto j = stiffness_range_json(model, pose, load, r, a.samples);
+  out << (common.json ? j.dump() + "\n" : stiffness_range_text(j));
   return r.report.converged() ? 0 : 1;
 }
 

@@ -61,6 +61,14 @@ struct InverseArgs {
   std::optional<std::string> direction;
   std::optional<std::string> start_inputs;
   std::string solver;
+  std::string search = "auto";
+};
+
+struct StiffnessRangeArgs {
+  std::string pose;
+  std::optional<std::string> load;
+  std::optional<std::string> direction;
+  bool samples = false;
 };
 
 // "a|b|c", for the choices in --help.
@@ -78,5 +86,8 @@ void add_path_options(CLI::App* cmd, PathArgs& args);
 int run_path(const Model& model, const CommonOptions& common, const PathArgs& args, std::ostream& out);
 void add_inverse_options(CLI::App* cmd, InverseArgs& args);
 int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& args, std::ostream& out);
+void add_stiffness_range_options(CLI::App* cmd, StiffnessRangeArgs& args);
+int run_stiffness_range(const Model& model, const CommonOptions& common, const StiffnessRangeArgs& args,
+                        std::ostream& out);
 
 }  // namespace ppcm::cli

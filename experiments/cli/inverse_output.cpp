@@ -31,6 +31,19 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
   j["inverse_iterations"] = r.report.iterations;
   j["tracking_steps"] = r.tracking_steps;
   j["inverse_time_s"] = r.report.time_s;
+  if (r.global) {
+    const GlobalSearchResult& g = *r.global;
+    j["search"] = {{"strategy", "global"},
+                   {"samples", g.sampling->samples.size()},
+                   {"samples_stiffness_positive", g.stable_samples},
+                   {"refined", g.refined},
+                   {"polished", g.polished},
+                   {"sampling_reused", g.sampling->reused},
+                   {"sampling_time_s", g.sampling->time_s},
+                   {"time_s", g.time_s}};
+  } else {
+    j["search"] = {{"strategy", "local"}};
+  }
   const bool equilibrium = r.equilibrium.report.converged();
   j["pose_error"] = equilibrium ? ojson({r.pose_error(0), r.pose_error(1), r.pose_error(2)}) : ojson();
   // The equilibrium at the inputs: every key of `forward`, except that its

@@ -48,6 +48,11 @@ int main(int argc, char** argv) {
       app.add_subcommand("path", "quasi-static path in inputs and/or load: points, folds, branch points, snaps");
   add_common(path_cmd);
   add_path_options(path_cmd, path_args);
+  StiffnessRangeArgs range_args;
+  CLI::App* range_cmd = app.add_subcommand(
+      "stiffness-range", "least and greatest stiffness along x, y, phi (and --direction) over stable actuations at a pose");
+  add_common(range_cmd);
+  add_stiffness_range_options(range_cmd, range_args);
 
   try {
     app.parse(argc, argv);
@@ -69,6 +74,7 @@ int main(int argc, char** argv) {
     if (inverse_cmd->parsed()) return run_inverse(model, common, inv, std::cout);
     if (modes_cmd->parsed()) return run_modes(model, common, modes_args, std::cout);
     if (path_cmd->parsed()) return run_path(model, common, path_args, std::cout);
+    if (range_cmd->parsed()) return run_stiffness_range(model, common, range_args, std::cout);
   } catch (const UsageError& e) {
     std::cerr << "ppcm: " << e.what() << "\n";
     return 2;

@@ -117,6 +117,22 @@ bool compliance_jacobian(const InverseEquilibrium& p, const Eigen::VectorXd& y, 
   return true;
 }
 
+}  // namespace
+
+StiffnessMismatch stiffness_mismatch(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> t(0.5 * (target + target.transpose()));
+  const Eigen::Matrix3d T =
+      t.eigenvectors() * t.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * t.eigenvectors().transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(T * (0.5 * (K + K.transpose())) * T);
+  StiffnessMismatch m;
+  m.relative_errors = e.eigenvalues().array() - 1.0;
+  m.directions = T * e.eigenvectors();
+  m.directions.colwise().normalize();
+  return m;
+}
+
+namespace {
+
 class TargetStiffnessObjective final : public InverseObjective {
  public:
   TargetStiffnessObjective(const Eigen::Matrix3d& target, double tolerance) : tolerance_(tolerance) {
@@ -125,6 +141,7 @@ class TargetStiffnessObjective final : public InverseObjective {
   }
   std::string name() const override { return "target-stiffness"; }
   bool uses_stiffness() const override { return true; }
+  bool states_request() const override { return true; }
   bool met(double value, std::string* why) const override {
     if (value <= tolerance_ * tolerance_) return true;
     if (why) {
@@ -147,6 +164,21 @@ class TargetStiffnessObjective final : public InverseObjective {
       compliance_sensitivity(p, y, &C, &G, g);
     }
     return true;
+  }
+  bool value_at_compliance(const Eigen::Matrix3d& C, double* v) const override {
+    Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (C + C.transpose()));
+    if (llt.info() != Eigen::Success) return false;
+    const Eigen::Matrix3d K = llt.solve(Eigen::Matrix3d::Identity());
+    *v = (T_ * K * T_ - Eigen::Matrix3d::Identity()).squaredNorm();
+    return std::isfinite(*v);
+  }
+  bool rank_at_compliance(const Eigen::Matrix3d& C, double* rank) const override {
+    Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (C + C.transpose()));
+    if (llt.info() != Eigen::Success) return false;
+    const Eigen::Matrix3d K = llt.solve(Eigen::Matrix3d::Identity());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(T_ * (0.5 * (K + K.transpose())) * T_, Eigen::EigenvaluesOnly);
+    *rank = e.eigenvalues().array().log().square().sum();
+    return std::isfinite(*rank);
   }
   ObjectiveForms forms() const override { return kValueAndGradient | kLeastSquares; }
   int num_residuals(const InverseLayout&) const override { return 9; }
@@ -205,6 +237,12 @@ class MaxStiffnessObjective final : public InverseObjective {
     if (g && !compliance_sensitivity(p, y, &C, &G, g)) return false;
     *v = e_.dot(C * e_);
     return true;
+  }
+  bool value_at_compliance(const Eigen::Matrix3d& C, double* v) const override {
+    Eigen::LLT<Eigen::Matrix3d> llt(0.5 * (C + C.transpose()));
+    if (llt.info() != Eigen::Success) return false;
+    *v = e_.dot(C * e_);
+    return std::isfinite(*v);
   }
   ObjectiveForms forms() const override { return kValueAndGradient | kLeastSquares; }
   int num_residuals(const InverseLayout&) const override { return 3; }

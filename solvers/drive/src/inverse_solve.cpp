@@ -61,11 +61,19 @@ SolveReport track_pose(const std::shared_ptr<const Manipulator>& manipulator, co
   return rep;
 }
 
-// Whether every clamp point at `pose` is within a strip length of the
-// segment of its rail the prismatic limits allow (a necessary condition for
-// an equilibrium of inextensible strips; axial compliance stretches a strip
-// by far less than the 1e-3 L allowed here).
-bool within_reach(const Model& m, const Pose& pose, std::string* why) {
+bool within_limits(const Model& m, const Inputs& u, std::string* why) {
+  try {
+    check_inputs(m, u);
+    return true;
+  } catch (const InputError& e) {
+    *why = e.what();
+    return false;
+  }
+}
+
+}  // namespace
+
+bool pose_within_reach(const Model& m, const Pose& pose, std::string* why) {
   for (int j = 0; j < kNumLimbs; ++j) {
     const se2::Vec2 clamp = clamp_frame(m, j, pose).t;
     const Rail& rail = m.rails[j];
@@ -84,17 +92,6 @@ bool within_reach(const Model& m, const Pose& pose, std::string* why) {
   return true;
 }
 
-bool within_limits(const Model& m, const Inputs& u, std::string* why) {
-  try {
-    check_inputs(m, u);
-    return true;
-  } catch (const InputError& e) {
-    *why = e.what();
-    return false;
-  }
-}
-
-}  // namespace
 
 InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& load,
                             const InverseObjective& objective, const InverseSolveOptions& opt) {
@@ -118,7 +115,7 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   // 0. A pose no strip can reach is refused before any set-up: each clamp
   // point must lie within a strip length of some base position on its rail.
   if (!pose.allFinite()) return finish(SolveStatus::kInfeasible, "the pose is not finite");
-  if (std::string why; !within_reach(model, pose, &why)) return finish(SolveStatus::kInfeasible, why);
+  if (std::string why; !pose_within_reach(model, pose, &why)) return finish(SolveStatus::kInfeasible, why);
 
   // 1-2. A feasible point at the asked pose: track the pose from the
   // equilibrium at the start inputs. The straight start is singular
@@ -136,9 +133,64 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   const std::unique_ptr<ForwardBackend> forward_newton = make_forward_backend("newton");
   const ForwardLayout FL{model.passive_joints_per_limb()};
   Eigen::VectorXd y;
+  SolveReport rep;
+  // The round trip at y: a forward solve at the inputs found, from the
+  // inverse state, analysed (its stability decides on the search below).
+  const auto round_trip = [&] {
+    const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
+    Eigen::VectorXd x = problem.forward_state_of(y);
+    return equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
+  };
+
+  // Globally: the best stable point of the sampled redundancy, polished.
+  const bool global = opt.search == InverseSearch::kGlobal ||
+                      (opt.search == InverseSearch::kAuto && objective.uses_stiffness());
+  if (global) {
+    out.global = search_globally(problem, objective, backend.get(), opt.global);
+    const GlobalSearchResult& g = *out.global;
+    if (g.found) {
+      y = g.y;
+      std::ostringstream os;
+      os << "global search over " << g.sampling->samples.size() << " sampled equilibria, " << g.refined
+         << " refined in the chart";
+      if (g.met) {
+        rep.status = SolveStatus::kConverged;
+        os << "; the request is met";
+      } else if (g.polished_best) {
+        rep = g.local;
+        os << "; polished by " << solver << ": " << g.local.message;
+      } else if (objective.states_request()) {
+        // The request cannot be met: the best stable point found is the
+        // nearest attainable answer (the checks below say by how much).
+        rep.status = SolveStatus::kConverged;
+        os << "; the nearest attainable point found"
+           << (g.polished_best ? " (polished by " + solver + ")"
+                               : g.stationary ? " (a stationary point of the refinement)" : "");
+      } else if (g.stationary) {
+        // A stationary point of the refinement on the solution set is an
+        // optimum (of the least-squares form) in its own right.
+        rep.status = SolveStatus::kConverged;
+        os << "; a stationary point of the refinement (" << solver << " did not converge from it"
+           << (g.polished ? ": " + g.local.message : "") << ")";
+      } else {
+        rep.status = SolveStatus::kNoProgress;
+        os << "; " << solver << " did not converge from the best point"
+           << (g.polished ? " (" + g.local.message + ")" : "");
+      }
+      rep.message = os.str();
+      out.equilibrium = round_trip();
+    } else if (opt.search == InverseSearch::kGlobal) {
+      out.has_point = false;
+      return finish(SolveStatus::kInfeasible, "the global search found no stable equilibrium within the limits at this pose (" +
+                                                  std::to_string(g.sampling->samples.size()) + " sampled)");
+    }
+  }
+  const bool local = !global || !out.global->found;
+
   std::string why_not = "no stable equilibrium at the start inputs";
-  bool feasible = false;
+  bool feasible = !local;
   for (const Inputs& u0 : {Inputs(u_start), Inputs(u_start + nudge), Inputs(u_start - nudge)}) {
+    if (feasible) break;
     const ForwardResult start = solve_forward(manipulator, u0, load, {});
     if (!start.report.converged()) {
       why_not = "no stable equilibrium at the start inputs: " + start.report.message;
@@ -147,8 +199,8 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
     y = problem.pack(u0, start.state);
     const SolveReport tracked =
         track_pose(manipulator, start.state.segment<3>(FL.pose()), pose, load, *restore, &y, &out.tracking_steps);
-    if ((feasible = tracked.converged())) break;
-    why_not = tracked.message;
+    feasible = tracked.converged();
+    if (!feasible) why_not = tracked.message;
   }
   if (!feasible) {
     // The equilibrium restored directly at the asked pose, from beam-theory
@@ -184,16 +236,9 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   // same backend that ranks stable optima first (seeded by Gauss-Newton walks
   // across the redundancy: another working mode of the strips).
   const Eigen::VectorXd y_feasible = y;
-  SolveReport rep = backend->solve(problem, objective, &y);
-  // The round trip at y: a forward solve at the inputs found, from the
-  // inverse state, analysed (its stability decides on the search below).
-  const auto round_trip = [&] {
-    const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
-    Eigen::VectorXd x = problem.forward_state_of(y);
-    return equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
-  };
-  if (rep.converged()) out.equilibrium = round_trip();
-  if (out.equilibrium.has_equilibrium() && !out.equilibrium.analysis.stable) {
+  if (local) rep = backend->solve(problem, objective, &y);
+  if (local && rep.converged()) out.equilibrium = round_trip();
+  if (local && out.equilibrium.has_equilibrium() && !out.equilibrium.analysis.stable) {
     MultistartOptions search;
     search.samples = kStableSearchSamples;
     InverseBackendOptions walk = opt.backend;

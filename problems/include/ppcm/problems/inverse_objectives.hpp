@@ -53,6 +53,10 @@ class InverseObjective {
     (void)value, (void)why;
     return true;
   }
+  // Whether met() can fail: the objective states a request (a target to
+  // reach) rather than only ranking points. A search stops early once a
+  // request is met; an objective that only ranks is searched to the end.
+  virtual bool states_request() const { return false; }
 
   // The least-squares form, where forms() has kLeastSquares: r with
   // 1/2 |r|^2 = f, and (if jacobian is not null) dr/dy, num_residuals x
@@ -65,6 +69,23 @@ class InverseObjective {
                          Eigen::MatrixXd* jacobian) const {
     (void)problem, (void)y, (void)r, (void)jacobian;
     return false;
+  }
+
+  // For objectives that are functions of the compliance alone (the stiffness
+  // ones): f from a compliance C, so that a search can rank many equilibria
+  // whose C it has from elsewhere. False for the others, and where f is not
+  // defined at C (not positive definite).
+  virtual bool value_at_compliance(const Eigen::Matrix3d& C, double* value) const {
+    (void)C, (void)value;
+    return false;
+  }
+  // How a search that only samples should rank compliances (smaller is
+  // better); by default the value. target-stiffness ranks by the squared
+  // log-eigenvalues of K_t^-1/2 K K_t^-1/2, which weigh too stiff and too
+  // soft alike (its value (lambda - 1)^2 saturates for soft samples, so it
+  // would prefer them).
+  virtual bool rank_at_compliance(const Eigen::Matrix3d& C, double* rank) const {
+    return value_at_compliance(C, rank);
   }
 
   // The input-distance form, where forms() has kInputDistance; else null.
@@ -105,6 +126,17 @@ std::unique_ptr<InverseObjective> make_min_energy_objective();
 // Least squares: the nine residuals sqrt(2) vec(K_t^-1/2 K K_t^-1/2 - I).
 std::unique_ptr<InverseObjective> make_target_stiffness_objective(const Eigen::Matrix3d& target,
                                                                   double tolerance = 0.01);
+// How a stiffness K differs from a target K_t, per principal direction of
+// the pair: K w = lambda K_t w. relative_errors(i) = lambda_i - 1 (the
+// stiffness along w_i relative to the target's there, minus one; ascending);
+// directions.col(i) = w_i as (dx, dy, dphi), scaled to unit length.
+// target-stiffness's value is the sum of the squared relative errors.
+struct StiffnessMismatch {
+  Eigen::Vector3d relative_errors = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d directions = Eigen::Matrix3d::Identity();
+  double largest() const { return relative_errors.cwiseAbs().maxCoeff(); }
+};
+StiffnessMismatch stiffness_mismatch(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target);
 // `max-stiffness`: the compliance d~^T C~ d~ along the unit scaled direction
 // d~ = (dx, dy, l dphi)/|.| [m/N], minimised; its inverse is the stiffness
 // along d [N/m].

@@ -1,23 +1,34 @@
-// Getting the inputs for a pose: a feasible start by tracking the pose from
-// the equilibrium at the start inputs (Gauss-Newton `nearest`, continuation
-// in the pose), then the chosen backend on the chosen objective, then the
-// round trip: the inputs found, solved forward, must give the asked pose,
-// within the limits, stably.
+// Getting the inputs for a pose. Locally: a feasible start by tracking the
+// pose from the equilibrium at the start inputs (Gauss-Newton `nearest`,
+// continuation in the pose), then the chosen backend on the chosen
+// objective. Globally (the stiffness objectives by default): the best stable
+// point of the sampled redundancy, polished by the chosen backend
+// (global_search.hpp). Then the round trip: the inputs found, solved
+// forward, must give the asked pose, within the limits, stably.
 #pragma once
 
 #include <optional>
 #include <string>
 
 #include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/global_search.hpp"
 #include "ppcm/solvers/inverse_backend.hpp"
 
 namespace ppcm {
+
+// How the objective's optimum is sought. kLocal: the backend from a feasible
+// start (tracked from the start inputs). kGlobal: search_globally over the
+// sampled redundancy with the backend as the polisher. kAuto: global for the
+// stiffness objectives (many local optima), local for the others.
+enum class InverseSearch { kAuto, kLocal, kGlobal };
 
 struct InverseSolveOptions {
   std::string solver;                 // empty: `ipopt` (`newton` is the fast choice for tracking with nearest)
   InverseBackendOptions backend;
   std::optional<Inputs> start_inputs; // default: the straight configuration's inputs
   double pose_tolerance = 1e-8;       // round trip: |achieved - asked|_inf [m, rad]
+  InverseSearch search = InverseSearch::kAuto;
+  GlobalSearchOptions global;
 };
 
 struct InverseResult {
@@ -29,7 +40,16 @@ struct InverseResult {
   ForwardResult equilibrium;       // the forward solve at `inputs` (round trip)
   Pose pose_error = Pose::Zero();  // achieved minus asked
   int tracking_steps = 0;
+  // The global search, when it ran: samples, polishes, time.
+  std::optional<GlobalSearchResult> global;
 };
+
+// Whether every clamp point at `pose` is within a strip length of the
+// segment of its rail the prismatic limits allow: necessary for an
+// equilibrium of inextensible strips (axial compliance stretches a strip by
+// far less than the 1e-3 L allowed). If not, *why says which strip and by
+// how much. Every solve at a pose refuses such a pose first.
+bool pose_within_reach(const Model& model, const Pose& pose, std::string* why);
 
 // Throws std::invalid_argument for an unknown solver, or one that does not
 // support the objective.

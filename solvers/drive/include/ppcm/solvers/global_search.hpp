@@ -1,0 +1,70 @@
+// The global search of an inverse objective at one pose: one strategy above
+// every local inverse backend (the stiffness objectives need it: dozens of
+// local optima over the redundancy, in every working mode).
+//
+// 1. Sample the redundancy (redundancy_sampling.hpp, cached per pose): the
+//    equilibria within the limits, across the working modes, each with its
+//    compliance from the chart.
+// 2. Rank the samples by the objective (from the compliance where the
+//    objective is a function of it; those with an indefinite compliance are
+//    unstable and left out).
+// 3. Refine the best candidates, each stable (by the analysis) and at least
+//    `distinct` apart in the inputs: Levenberg-Marquardt on the objective's
+//    least-squares form in the chart, on the 3-D solution set (exact
+//    Jacobians: the compliance sensitivity chained with the chart's dy/dz;
+//    each step projected back onto the rails). Stop early when the
+//    objective's request is met.
+// 4. Unless met, polish the best few with the local backend (its own test
+//    of optimality, and the input bounds); objectives without a
+//    least-squares form go to it directly.
+// Only stable points are kept. The best wins: where the request cannot be
+// met (a target stiffness out of reach), it is the nearest attainable one
+// in the objective's own metric.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ppcm/solvers/inverse_backend.hpp"
+#include "ppcm/solvers/redundancy_sampling.hpp"
+
+namespace ppcm {
+
+struct GlobalSearchOptions {
+  RedundancySamplingOptions sampling;
+  int candidates = 16;     // at most this many candidates refined
+  int refine_iterations = 30;  // Levenberg-Marquardt iterations per candidate
+  int polish = 1;          // while unmet, the backend polishes this many of the best refined points
+  double distinct = 0.25;  // candidates this far apart in the input metric (q / L, psi) at least
+  bool use_cache = true;
+
+  bool validate(std::string* why) const;
+};
+
+struct GlobalSearchResult {
+  std::shared_ptr<const RedundancySampling> sampling;
+  int stable_samples = 0;  // samples with a positive definite compliance (not all stable)
+  int refined = 0;         // candidates refined in the chart
+  bool found = false;      // a stable point exists
+  bool polished = false;   // the local backend ran
+  bool polished_best = false;  // the best point came from its converged solve
+  bool met = false;        // the objective's request holds there
+  bool stationary = false; // the best point is a stationary point of the chart's refinement
+  Eigen::VectorXd y;       // the best stable point
+  double value = 0.0;      // the objective there
+  EquilibriumAnalysis analysis;
+  SolveReport local;       // the local backend's solve that gave y (else its first)
+  double time_s = 0.0;
+};
+
+// `local`: the backend of step 4 (null: no polish). `known`: equilibria at
+// the pose the caller has (seeds of the sampling).
+GlobalSearchResult search_globally(const InverseEquilibrium& problem, const InverseObjective& objective,
+                                   InverseBackend* local, const GlobalSearchOptions& options,
+                                   const std::vector<Eigen::VectorXd>& known = {});
+
+}  // namespace ppcm

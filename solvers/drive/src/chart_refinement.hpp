@@ -1,0 +1,31 @@
+// Refining an inverse objective on the wrench chart's solution set: the
+// global search polishes its candidates with it, tracking re-solves with it
+// along a path of poses (solvers/drive only).
+#pragma once
+
+#include "chart_walker.hpp"
+#include "ppcm/problems/inverse_equilibrium.hpp"
+#include "ppcm/problems/inverse_objectives.hpp"
+
+namespace ppcm::drive_detail {
+
+bool within_input_limits(const Model& m, const Inputs& u);
+
+// The objective at a point of the chart: from the chart's compliance where
+// the objective is a function of it, else from the inverse unknowns y.
+bool value_at(const InverseEquilibrium& problem, const InverseObjective& objective, const WrenchChart& chart,
+              const ChartWrenches& z, const ChartPoint& point, const Eigen::VectorXd& y, double* f);
+
+// Levenberg-Marquardt on the objective's least-squares form 1/2 |r|^2 over
+// the solution set, in coordinates of its tangent space (scaled wrenches),
+// with the exact Jacobian dr/dy dy/dz; every trial projected back onto the
+// rails and kept within the input limits. z must be near the rails (it is
+// projected first). Returns 1/2 |r|^2 at the final z (infinity if it
+// cannot be evaluated) and leaves the walker's point there. *stationary (if
+// not null): whether it ended at a stationary point of the set, |J^T r|_inf
+// <= 1e-8 |J|_inf |r|_inf (or r = 0), not at its iteration limit or on a
+// bound.
+double refine_in_chart(const InverseEquilibrium& problem, const InverseObjective& objective, ChartWalker& walker,
+                       int max_iterations, ChartWrenches* z, bool* stationary = nullptr);
+
+}  // namespace ppcm::drive_detail

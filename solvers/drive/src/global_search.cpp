@@ -1,0 +1,167 @@
+#include "ppcm/solvers/global_search.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+
+#include "chart_refinement.hpp"
+#include "chart_walker.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/problems/wrench_chart.hpp"
+
+namespace ppcm {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using drive_detail::ChartWalker;
+using drive_detail::refine_in_chart;
+using drive_detail::value_at;
+
+// The input metric of `nearest`: q in strip lengths, psi in rad.
+double input_distance(const Inputs& a, const Inputs& b, double length) {
+  double d = 0.0;
+  for (int j = 0; j < 3; ++j) {
+    d = std::max(d, std::abs(a(2 * j) - b(2 * j)) / length);
+    d = std::max(d, std::abs(a(2 * j + 1) - b(2 * j + 1)));
+  }
+  return d;
+}
+
+}  // namespace
+
+bool GlobalSearchOptions::validate(std::string* why) const {
+  if (!sampling.validate(why)) return false;
+  std::ostringstream os;
+  if (candidates < 1) os << "candidates must be >= 1, got " << candidates;
+  else if (refine_iterations < 0) os << "refine_iterations must be >= 0, got " << refine_iterations;
+  else if (polish < 0) os << "polish must be >= 0, got " << polish;
+  else if (!(distinct >= 0)) os << "distinct must be >= 0, got " << distinct;
+  else return true;
+  *why = os.str();
+  return false;
+}
+
+GlobalSearchResult search_globally(const InverseEquilibrium& problem, const InverseObjective& objective,
+                                   InverseBackend* local, const GlobalSearchOptions& options,
+                                   const std::vector<Eigen::VectorXd>& known) {
+  if (std::string why; !options.validate(&why)) throw std::invalid_argument(why);
+  const auto t0 = Clock::now();
+  const auto& manipulator = problem.manipulator();
+  const double length = manipulator->characteristic_length;
+  GlobalSearchResult out;
+  out.sampling = options.use_cache
+                     ? cached_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known)
+                     : std::make_shared<const RedundancySampling>(
+                           sample_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known));
+  const WrenchChart chart(manipulator, problem.pose(), problem.load());
+  ChartWalker walker(chart);
+
+  // 2. The samples by the objective.
+  struct Ranked {
+    double value;  // the rank (rank_at_compliance, or the objective)
+    int index;
+  };
+  std::vector<Ranked> ranked;
+  for (int i = 0; i < int(out.sampling->samples.size()); ++i) {
+    const RedundancySample& s = out.sampling->samples[i];
+    out.stable_samples += s.stiffness.has_value();
+    double f;
+    const bool ok = objective.uses_stiffness() ? s.stiffness && objective.rank_at_compliance(s.compliance, &f)
+                                               : objective.evaluate(problem, s.y, &f, nullptr);
+    if (ok && std::isfinite(f)) ranked.push_back({f, i});
+  }
+  std::sort(ranked.begin(), ranked.end(), [](const Ranked& a, const Ranked& b) { return a.value < b.value; });
+  // Where the objective ranks samples by another measure than its value,
+  // the candidates alternate between the two orders (each finds basins the
+  // other misses).
+  if (objective.uses_stiffness()) {
+    std::vector<Ranked> by_value;
+    for (const Ranked& r : ranked)
+      if (double f; objective.value_at_compliance(out.sampling->samples[r.index].compliance, &f))
+        by_value.push_back({f, r.index});
+    std::sort(by_value.begin(), by_value.end(), [](const Ranked& a, const Ranked& b) { return a.value < b.value; });
+    std::vector<Ranked> merged;
+    std::vector<char> taken(out.sampling->samples.size(), 0);
+    for (size_t k = 0; k < std::max(ranked.size(), by_value.size()); ++k)
+      for (const std::vector<Ranked>* list : {&ranked, &by_value})
+        if (k < list->size() && !taken[(*list)[k].index]) {
+          taken[(*list)[k].index] = 1;
+          merged.push_back((*list)[k]);
+        }
+    ranked = std::move(merged);
+  }
+
+  const auto consider = [&](const Eigen::VectorXd& y, double f, const EquilibriumAnalysis& a, bool stationary) {
+    if (out.found && !(f < out.value)) return;
+    out.stationary = stationary;
+    out.found = true;
+    out.y = y;
+    out.value = f;
+    out.analysis = a;
+    out.met = objective.states_request() && objective.met(f, nullptr);
+  };
+
+  // 3. Refine the best distinct stable candidates in the chart.
+  const bool least_squares = (objective.forms() & kLeastSquares) != 0;
+  std::vector<std::pair<double, Eigen::VectorXd>> polish_from;  // refined stable points by value
+  std::vector<Inputs> chosen;
+  for (const Ranked& r : ranked) {
+    if (out.met || int(chosen.size()) >= options.candidates) break;
+    const RedundancySample& s = out.sampling->samples[r.index];
+    const Inputs u0 = s.y.head<6>();
+    bool near = false;
+    for (const Inputs& c : chosen) near |= input_distance(c, u0, length) < options.distinct;
+    if (near) continue;
+    const EquilibriumAnalysis a0 = analyze_inverse_point(problem, s.y);
+    if (!a0.stable) continue;
+    chosen.push_back(u0);
+    if (double f0; objective.uses_stiffness() ? objective.value_at_compliance(s.compliance, &f0)
+                                               : objective.evaluate(problem, s.y, &f0, nullptr)) {
+      consider(s.y, f0, a0, false);
+      if (!least_squares || options.refine_iterations == 0) polish_from.push_back({f0, s.y});
+    }
+    if (!least_squares || options.refine_iterations == 0) continue;
+    ++out.refined;
+    ChartWrenches z = s.z;
+    bool stationary = false;
+    refine_in_chart(problem, objective, walker, options.refine_iterations, &z, &stationary);
+    const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
+    double f;
+    if (!value_at(problem, objective, chart, z, walker.point(), y, &f)) continue;
+    if (out.found && !(f < out.value)) continue;
+    const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
+    if (a.stable) {
+      consider(y, f, a, stationary);
+      polish_from.push_back({f, y});
+    }
+  }
+
+  // 4. The local backend's own optimum from the best refined points (it
+  // has the input bounds, which the refinement only slides along), while
+  // the request is not met.
+  std::sort(polish_from.begin(), polish_from.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(options.polish); ++i) {
+    Eigen::VectorXd y = polish_from[i].second;
+    const SolveReport rep = local->solve(problem, objective, &y);
+    out.polished = true;
+    if (i == 0 || rep.converged()) out.local = rep;
+    double f;
+    if (!rep.converged() || !objective.evaluate(problem, y, &f, nullptr)) continue;
+    if (out.polished_best ? !(f < out.value) : !(f <= out.value * (1 + 1e-9) + 1e-15)) continue;
+    const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
+    if (!a.stable) continue;
+    out.found = false;  // replaces the best even at an equal value: a converged optimum
+    consider(y, f, a, false);
+    out.polished_best = true;
+  }
+  out.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace ppcm

@@ -1,0 +1,198 @@
+// The global search of the stiffness objectives (solvers/drive/
+// global_search.hpp), the attainable range (stiffness_range.hpp), the cache
+// of samplings and the tracking along poses, each judged independently:
+// relative stiffness errors from the forward round trip's own analysis,
+// other solvers' optima, and the stability the analysis reports.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/inverse_objectives.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
+#include "ppcm/solvers/inverse_tracking.hpp"
+#include "ppcm/solvers/redundancy_sampling.hpp"
+#include "ppcm/solvers/registry.hpp"
+#include "ppcm/solvers/stiffness_range.hpp"
+#include "ppcm/solvers/stiffness_targets.hpp"
+
+namespace {
+
+using namespace ppcm;
+
+// The answer's own round trip: stable, at the pose to 1e-8, and its
+// stiffness within 1 % of the target in every principal direction.
+void expect_meets(const InverseResult& r, const AttainableTarget& t) {
+  ASSERT_TRUE(r.report.converged()) << r.report.message;
+  const ForwardResult& e = r.equilibrium;
+  ASSERT_TRUE(e.report.converged() && e.analysis.stable && e.analysis.stiffness);
+  EXPECT_LE(r.pose_error.lpNorm<Eigen::Infinity>(), 1e-8);
+  EXPECT_LE(stiffness_mismatch(*e.analysis.stiffness, t.stiffness).largest(), 0.01);
+  check_inputs(default_model(), r.inputs);  // throws outside the limits
+}
+
+// Local ipopt misses most of these targets (the README's study); the global
+// search must meet each. Seed 7: three targets, ~1 s.
+TEST(GlobalSearch, MeetsAttainableTargets) {
+  const Model model = default_model();
+  int checked = 0;
+  for (const AttainableTarget& t : attainable_targets(model, 3, 7)) {
+    const auto objective = make_target_stiffness_objective(t.stiffness);
+    InverseSolveOptions opt;
+    opt.global.use_cache = false;
+    const InverseResult r = solve_inverse(model, t.pose, t.load, *objective, opt);
+    ASSERT_TRUE(r.global.has_value());
+    expect_meets(r, t);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+// A target out of reach at this pose (the greatest stiffness along phi in
+// reach is ~9 N m/rad, along x the least is ~1 N/m: 3000, 3000, 3 asks for
+// a combination no stable actuation has): the answer is the nearest attainable point in
+// the objective's metric, exit status infeasible, stable, and no worse than
+// the best of 20 local ipopt solves from random start inputs.
+TEST(GlobalSearch, NearestAttainableIsNoWorseThanTwentyLocalStarts) {
+  const Model model = default_model();
+  const Pose pose(0.0, 0.2, 0.0);
+  const Eigen::Matrix3d K = Eigen::Vector3d(3000, 3000, 3).asDiagonal();
+  const auto objective = make_target_stiffness_objective(K);
+  const InverseResult global = solve_inverse(model, pose, Wrench::Zero(), *objective, {});
+  EXPECT_EQ(global.report.status, SolveStatus::kInfeasible) << global.report.message;
+  ASSERT_TRUE(global.has_point && global.equilibrium.analysis.stable);
+  std::mt19937 rng(3);
+  double best_local = INFINITY;
+  int local_answers = 0;
+  for (int k = 0; k < 20; ++k) {
+    Inputs u;
+    for (int i = 0; i < 6; ++i)
+      u(i) = std::uniform_real_distribution<double>(-1, 1)(rng) * (i % 2 ? 1.0 : 0.1);
+    InverseSolveOptions opt;
+    opt.search = InverseSearch::kLocal;
+    opt.start_inputs = u;
+    const InverseResult r = solve_inverse(model, pose, Wrench::Zero(), *objective, opt);
+    // Every local answer that is a stable equilibrium at the pose counts.
+    if (r.has_point && r.equilibrium.report.converged() && r.equilibrium.analysis.stable &&
+        r.pose_error.lpNorm<Eigen::Infinity>() <= 1e-8) {
+      ++local_answers;
+      best_local = std::min(best_local, r.objective_value);
+    }
+  }
+  ASSERT_GT(local_answers, 0);
+  // 1e-9 relative: two converged optima of the same basin differ by round-off.
+  EXPECT_LE(global.objective_value, best_local * (1 + 1e-9)) << local_answers << " local answers";
+}
+
+// stiffness-range at one pose: the greatest stiffness along x is at least
+// what the max-stiffness inverse finds (1e-6: the stationarity tolerances
+// of two polished optima), each extreme round-trips (an independent forward
+// solve from the guessed pose finds that equilibrium and that stiffness),
+// and the least is below the greatest.
+TEST(StiffnessRange, BracketsTheMaxStiffnessInverseAndRoundTrips) {
+  const Model model = default_model();
+  const Pose pose(0.0, 0.2, 0.0);
+  const StiffnessRangeResult range = stiffness_range(model, pose, Wrench::Zero(), {Eigen::Vector3d::UnitX()});
+  ASSERT_TRUE(range.report.converged()) << range.report.message;
+  const DirectionRange& x = range.directions[0];
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), characteristic_length(model));
+  const InverseResult inverse = solve_inverse(model, pose, Wrench::Zero(), *objective, {});
+  ASSERT_TRUE(inverse.report.converged()) << inverse.report.message;
+  EXPECT_GE(x.greatest.stiffness, (1 - 1e-6) / inverse.equilibrium.analysis.compliance(0, 0));
+  EXPECT_LT(x.least.stiffness, x.greatest.stiffness);
+  for (const StiffnessExtreme* e : {&x.least, &x.greatest}) {
+    ForwardSolveOptions opt;
+    opt.guess_pose = pose;
+    const ForwardResult f = solve_forward(model, e->inputs, Wrench::Zero(), opt);
+    ASSERT_TRUE(f.report.converged()) << f.report.message;
+    const ForwardLayout FL{model.passive_joints_per_limb()};
+    if ((f.state.segment<3>(FL.pose()) - pose).lpNorm<Eigen::Infinity>() > 1e-7) continue;  // another mode
+    // The same equilibrium: its stiffness along x to 1e-6 relative.
+    EXPECT_NEAR(1.0 / f.analysis.compliance(0, 0), e->stiffness, 1e-6 * e->stiffness);
+  }
+}
+
+// The cache: a repeated request is the same sampling; a request 1 mm away
+// is seeded by it (no random seeds) and samples about as much.
+TEST(RedundancyCache, RepeatsAndNearbyPosesReuseTheSampling) {
+  clear_redundancy_cache();
+  const auto manipulator = make_manipulator(default_model());
+  const RedundancySamplingOptions o;
+  const auto first = cached_redundancy(manipulator, Pose(0, 0.2, 0), Wrench::Zero(), o);
+  EXPECT_EQ(cached_redundancy(manipulator, Pose(0, 0.2, 0), Wrench::Zero(), o).get(), first.get());
+  const auto near = cached_redundancy(manipulator, Pose(0.001, 0.2, 0), Wrench::Zero(), o);
+  EXPECT_TRUE(near->reused);
+  EXPECT_FALSE(first->reused);
+  EXPECT_GT(near->samples.size(), first->samples.size() * 8 / 10);
+  EXPECT_LT(near->time_s, first->time_s);
+}
+
+// Tracking targets that change along a path and are attainable at each
+// pose (the K of the equilibria along an input path): every pose meets its
+// target (1 % in every principal direction of an independent forward
+// solve's stiffness), most of them warm by the chart's refinement alone (a
+// pose where the previous answer's branch does not reach the target goes
+// cold: at most two here).
+TEST(InverseTracking, FollowsAttainableTargetsWarm) {
+  const Model model = default_model();
+  const auto manipulator = make_manipulator(model);
+  const ForwardLayout FL{model.passive_joints_per_limb()};
+  const Wrench load(0.2, -1.0, 0.0);
+  std::vector<Pose> poses;
+  std::vector<std::unique_ptr<InverseObjective>> owned;
+  std::vector<const InverseObjective*> objectives;
+  std::vector<Eigen::Matrix3d> targets;
+  Inputs u = (Inputs() << -0.07, 0.15, 0.01, -0.1, 0.06, 0.25).finished();
+  ForwardSolveOptions along;  // each equilibrium continued from the previous one: one branch
+  for (int k = 0; k <= 10; ++k, u(0) += 0.002, u(3) += 0.01) {
+    const ForwardResult f = solve_forward(manipulator, u, load, along);
+    along.guess_state = f.state;
+    ASSERT_TRUE(f.report.converged() && f.analysis.stiffness) << k;
+    poses.push_back(f.state.segment<3>(FL.pose()));
+    targets.push_back(*f.analysis.stiffness);
+    owned.push_back(make_target_stiffness_objective(targets.back()));
+    objectives.push_back(owned.back().get());
+  }
+  const std::vector<TrackedPose> track = track_inverse(model, poses, load, objectives);
+  int warm = 0;
+  for (size_t k = 0; k < track.size(); ++k) {
+    ASSERT_TRUE(track[k].report.converged()) << k << ": " << track[k].report.message;
+    warm += track[k].warm && !track[k].polished;
+    ForwardSolveOptions opt;
+    opt.guess_pose = poses[k];
+    const ForwardResult f = solve_forward(manipulator, track[k].inputs, load, opt);
+    ASSERT_TRUE(f.report.converged() && f.analysis.stiffness) << k;
+    EXPECT_LE((f.state.segment<3>(FL.pose()) - poses[k]).lpNorm<Eigen::Infinity>(), 1e-8) << k;
+    EXPECT_LE(stiffness_mismatch(*f.analysis.stiffness, targets[k]).largest(), 0.01) << k;
+  }
+  EXPECT_GE(warm, int(poses.size()) - 3);
+}
+
+// Tracking max-stiffness along x over a 2 cm path: every pose after the
+// first answered warm (refined, then polished by ipopt), and each is a local
+// optimum: ipopt from it again improves by no more than 1e-6 relative.
+TEST(InverseTracking, MaxStiffnessAnswersAreLocalOptima) {
+  const Model model = default_model();
+  std::vector<Pose> poses;
+  for (int k = 0; k <= 5; ++k) poses.push_back(Pose(0.004 * k, 0.2, 0.0));
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), characteristic_length(model));
+  const std::vector<TrackedPose> track = track_inverse(model, poses, Wrench::Zero(), *objective);
+  ASSERT_EQ(track.size(), poses.size());
+  int warm = 0;
+  for (size_t k = 0; k < track.size(); ++k) {
+    ASSERT_TRUE(track[k].report.converged()) << k << ": " << track[k].report.message;
+    if (!track[k].warm) continue;
+    ++warm;
+    const InverseEquilibrium problem(model, poses[k], Wrench::Zero());
+    Eigen::VectorXd y = track[k].y;
+    double before, after;
+    ASSERT_TRUE(objective->evaluate(problem, y, &before, nullptr));
+    const SolveReport polish = make_inverse_backend("ipopt")->solve(problem, *objective, &y);
+    if (polish.converged() && objective->evaluate(problem, y, &after, nullptr))
+      EXPECT_GE(after, before * (1 - 1e-6)) << "pose " << k;
+  }
+  EXPECT_EQ(warm, int(poses.size()) - 1);
+}
+
+}  // namespace
