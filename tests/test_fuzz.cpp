@@ -649,14 +649,14 @@ TEST(FuzzModelFiles, StripsWhoseStiffnessOverflowsOrVanishesAreRefused) {
   }
 }
 
-// Findings of this fuzz whose fixes belong to experiments/cli/ and
-// problems/ (issue 13's report): disabled until fixed there, so that they
-// show in ctest's log ("Disabled") without failing every run. Enable each
-// with its fix.
+// Findings of this fuzz, each kept as a test of its fix. The one still
+// disabled (the two-segment margin) waits for a decision on what margin a
+// structure without admissible motion has; it shows in ctest's log as
+// "Disabled".
 
 // guess_file.cpp takes limbs[j].points.back() without checking that the
 // array is not empty: a segmentation fault (exit 139).
-TEST(FuzzFindings, DISABLED_AGuessFileWithAnEmptyPointsListIsRefused) {
+TEST(FuzzFindings, AGuessFileWithAnEmptyPointsListIsRefused) {
   const std::vector<std::string> base = {"forward", "--inputs", "-0.06,0.3,0,0.1,0.05,-0.2", "--segments", "4", "--json"};
   const ProcessRun original = run_ppcm(base);
   ASSERT_EQ(original.exit_code, 0) << original.err;
@@ -687,7 +687,7 @@ TEST(FuzzFindings, DISABLED_AConvergedAnswerWithTwoSegmentsHasAFiniteMargin) {
 
 // A control character in a value is echoed into the message as it is: a
 // newline makes the one line two.
-TEST(FuzzFindings, DISABLED_ANewlineInAValueKeepsTheMessageOnOneLine) {
+TEST(FuzzFindings, ANewlineInAValueKeepsTheMessageOnOneLine) {
   const std::vector<std::string> args = {"forward", "--inputs", "-0.06,0.3\n0,0.1,0.05,-0.2"};
   const ProcessRun r = run_ppcm(args);
   RunStats stats;

@@ -66,7 +66,10 @@ Eigen::VectorXd read_guess_state(const std::string& path, const Model& model) {
         if (axial) x(L.theta(j) + passive_revolute_index(d, i) + 1) = limbs[j]["axial_extensions"].at(i).get<double>();
       }
       // The file's wrench is about the tip point; the state's is spatial.
-      const auto& tip = limbs[j].at("points").back();
+      const auto& points = limbs[j].at("points");
+      if (!points.is_array() || points.empty())
+        throw UsageError(where + ": limb " + std::to_string(j + 1) + " has no points (its tip is the last one)");
+      const auto& tip = points.back();
       const se2::Vec2 p(tip.at(0).get<double>(), tip.at(1).get<double>());
       const se2::Vec2 f(wrenches[j].at(0).get<double>(), wrenches[j].at(1).get<double>());
       x.segment<3>(L.wrench(j)) << f, wrenches[j].at(2).get<double>() + se2::cross(p, f);

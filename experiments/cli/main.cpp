@@ -1,6 +1,7 @@
 // `ppcm`: the command-line tool of INTERFACE.md.
 // Exit status: 0 answered, 1 valid question without an acceptable answer,
 // 2 bad input (one line on stderr naming the value).
+#include <cstdio>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -13,6 +14,24 @@
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/core/model_json.hpp"
 #include "ppcm/solvers/registry.hpp"
+
+namespace {
+// A message on one line: a control character from a value (a newline in an
+// argument) is written escaped, so that exit 2 keeps its one line.
+std::string one_line(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (static_cast<unsigned char>(c) >= 0x20 && c != 0x7f) {
+      out += c;
+      continue;
+    }
+    char buf[8];
+    std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned char>(c));
+    out += buf;
+  }
+  return out;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace ppcm::cli;
@@ -63,7 +82,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "ppcm: " << e.what() << "\n";
+    std::cerr << "ppcm: " << one_line(e.what()) << "\n";
     return 2;
   }
 
@@ -76,17 +95,17 @@ int main(int argc, char** argv) {
     if (path_cmd->parsed()) return run_path(model, common, path_args, std::cout);
     if (range_cmd->parsed()) return run_stiffness_range(model, common, range_args, std::cout);
   } catch (const UsageError& e) {
-    std::cerr << "ppcm: " << e.what() << "\n";
+    std::cerr << "ppcm: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const ppcm::ModelError& e) {
-    std::cerr << "ppcm: invalid model: " << e.what() << "\n";
+    std::cerr << "ppcm: invalid model: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const ppcm::InputError& e) {
-    std::cerr << "ppcm: " << e.what() << "\n";
+    std::cerr << "ppcm: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
     // Still one JSON object with --json: a script reading stdout gets a status.
-    std::cerr << "ppcm: internal error: " << e.what() << "\n";
+    std::cerr << "ppcm: internal error: " << one_line(e.what()) << "\n";
     if (common.json) std::cout << nlohmann::json{{"status", "internal_error"}, {"message", e.what()}}.dump() << "\n";
     return 1;
   }
