@@ -29,4 +29,7 @@ cmake --build build-sanitize -j"$(nproc)"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_init_order=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 echo "sanitizer run (address, undefined) of the unit tests in build-sanitize/"
-ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -E '^benchmark_floors$'
+ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -E '^(benchmark_floors|Fuzz.*)$'
+# The fuzz tests verbosely, so that the log shows their seed and case counts
+# (the command-line cases run the sanitized `ppcm`).
+ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -R '^Fuzz' -V
