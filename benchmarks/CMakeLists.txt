@@ -1,5 +1,8 @@
 find_package(benchmark REQUIRED)
 
+# Most take their backends from the registry; the two studies that name
+# an optional backend are built only with it.
+
 # Forward solve time per backend, segments and start (Google Benchmark).
 add_executable(ppcm_forward_benchmarks forward_benchmarks.cpp)
 target_link_libraries(ppcm_forward_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
@@ -13,16 +16,21 @@ add_executable(ppcm_inverse_benchmarks inverse_benchmarks.cpp)
 target_link_libraries(ppcm_inverse_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
 
 # Compressive loads 0..9 N at near-upright inputs: newton against ipopt.
-add_executable(ppcm_compression_study compression_study.cpp)
-target_link_libraries(ppcm_compression_study PRIVATE ppcm::solvers CLI11::CLI11)
+if(PPCM_WITH_IPOPT)
+  add_executable(ppcm_compression_study compression_study.cpp)
+  target_link_libraries(ppcm_compression_study PRIVATE ppcm::solvers CLI11::CLI11)
+endif()
 
 # The working-modes tools: modes, path per point, a cold stable inverse.
 add_executable(ppcm_modes_benchmarks modes_benchmarks.cpp)
 target_link_libraries(ppcm_modes_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
 
-# Attainable target stiffnesses: the global search against each local solve.
-add_executable(ppcm_stiffness_study stiffness_study.cpp)
-target_link_libraries(ppcm_stiffness_study PRIVATE ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)
+# Attainable target stiffnesses: the global search against each local solve
+# (ipopt, nlopt and ceres by name).
+if(PPCM_WITH_CERES AND PPCM_WITH_IPOPT AND PPCM_WITH_NLOPT)
+  add_executable(ppcm_stiffness_study stiffness_study.cpp)
+  target_link_libraries(ppcm_stiffness_study PRIVATE ppcm::solvers CLI11::CLI11 nlohmann_json::nlohmann_json)
+endif()
 
 # Stiffness shaping: the cold global search, warm tracking, the attainable range.
 add_executable(ppcm_stiffness_benchmarks stiffness_benchmarks.cpp)

@@ -102,7 +102,6 @@ int register_all() {
   for (const std::string& backend : inverse_backend_names())
     for (const char* objective : {"nearest", "min-energy", "target-stiffness", "max-stiffness"}) {
       auto probe = make_inverse_backend(backend);
-      Model m = default_model();
       const bool nearest = std::string(objective) == "nearest";
       if (!nearest && !probe->supports(*make_min_energy_objective())) continue;
       if (nearest && !probe->supports(NearestObjective(Inputs::Zero(), 1.0))) continue;

@@ -1,6 +1,6 @@
 # problems: the equilibrium and inverse problems as residual, cost and
 # constraint objects. Knows the model, nothing of any backend.
-add_library(ppcm_problems
+ppcm_add_library(ppcm_problems problems include
   src/forward_equilibrium.cpp
   src/energy_equilibrium.cpp
   src/equilibrium_analysis.cpp
@@ -14,6 +14,4 @@ add_library(ppcm_problems
   src/equilibrium_shape.cpp
   src/wrench_chart.cpp
 )
-add_library(ppcm::problems ALIAS ppcm_problems)
-target_include_directories(ppcm_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ppcm_problems PUBLIC ppcm::core)

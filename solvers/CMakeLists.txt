@@ -5,9 +5,10 @@
 #   newton/, ceres/, ipopt/, nlopt/: one backend library each, with one
 #            public header of factories; a library's own headers stay in
 #            its .cpp files. No backend includes another backend or drive/.
+#            ceres/, ipopt/ and nlopt/ are optional (PPCM_WITH_CERES, ...).
 #   drive/   over the backends: the registry, continuation, pose tracking,
 #            the inverse pipeline and multistart (ppcm::solvers).
-add_library(ppcm_solver_base
+ppcm_add_library(ppcm_solver_base solver_base base/include
   base/src/solve_report.cpp
   base/src/backend_options.cpp
   base/src/newton.cpp
@@ -15,24 +16,30 @@ add_library(ppcm_solver_base
   base/src/inverse_verdict.cpp
   base/src/deflation.cpp
 )
-target_include_directories(ppcm_solver_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/base/include)
 target_link_libraries(ppcm_solver_base PUBLIC ppcm::problems)
 
-add_library(ppcm_solver_newton
+ppcm_add_library(ppcm_solver_newton solver_newton newton/include
   newton/structured_forward_system.cpp
   newton/limb_elimination.cpp
   newton/inverse_newton.cpp
   newton/newton_backends.cpp
   newton/energy_descent.cpp
 )
-target_include_directories(ppcm_solver_newton PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/newton/include)
 target_link_libraries(ppcm_solver_newton PUBLIC ppcm_solver_base)
 
-add_subdirectory(ceres)
-add_subdirectory(ipopt)
-add_subdirectory(nlopt)
+# The optional backends; PPCM_HAVE_<NAME> tells the registry which were built.
+set(backends ppcm_solver_newton)
+set(have_backends)
+foreach(backend CERES IPOPT NLOPT)
+  if(PPCM_WITH_${backend})
+    string(TOLOWER ${backend} dir)
+    add_subdirectory(${dir})
+    list(APPEND backends ppcm_solver_${dir})
+    list(APPEND have_backends PPCM_HAVE_${backend})
+  endif()
+endforeach()
 
-add_library(ppcm_solvers
+ppcm_add_library(ppcm_solvers solvers drive/include
   drive/src/registry.cpp
   drive/src/continuation.cpp
   drive/src/forward_solve.cpp
@@ -48,7 +55,5 @@ add_library(ppcm_solvers
   drive/src/inverse_tracking.cpp
   drive/src/stiffness_targets.cpp
 )
-add_library(ppcm::solvers ALIAS ppcm_solvers)
-target_include_directories(ppcm_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/drive/include)
-target_link_libraries(ppcm_solvers PUBLIC ppcm_solver_base
-                      PRIVATE ppcm_solver_newton ppcm_solver_ceres ppcm_solver_ipopt ppcm_solver_nlopt)
+target_link_libraries(ppcm_solvers PUBLIC ppcm_solver_base PRIVATE ${backends})
+target_compile_definitions(ppcm_solvers PRIVATE ${have_backends})

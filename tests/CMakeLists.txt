@@ -1,7 +1,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One executable per layer keeps link times short on two cores.
+# One executable per layer keeps link times short on two cores. A backend's
+# own tests are built only with it (PPCM_WITH_CERES, ...); the others skip,
+# saying so, what needs a backend that was not built.
 add_executable(ppcm_core_tests
   test_se2.cpp
   test_model_json.cpp
@@ -17,13 +19,15 @@ add_executable(ppcm_forward_tests
   test_newton.cpp
   test_backends.cpp
   test_inverse.cpp
+  test_time_limits.cpp
 )
 target_link_libraries(ppcm_forward_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_forward_tests DISCOVERY_TIMEOUT 60)
 
 # The tool, run as a user runs it: exit codes and messages.
+# ppcm::solvers only for its registry: which backends the tool has.
 add_executable(ppcm_cli_tests test_cli.cpp)
-target_link_libraries(ppcm_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(ppcm_cli_tests PRIVATE ppcm::solvers GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ppcm_cli_tests PRIVATE PPCM_BINARY="$<TARGET_FILE:ppcm>")
 add_dependencies(ppcm_cli_tests ppcm)
 gtest_discover_tests(ppcm_cli_tests DISCOVERY_TIMEOUT 60)
@@ -40,16 +44,20 @@ add_executable(ppcm_redundancy_tests test_wrench_chart.cpp test_stiffness_search
 target_link_libraries(ppcm_redundancy_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_redundancy_tests DISCOVERY_TIMEOUT 60)
 
-# The NLopt backends (energy form) against newton-dense.
-add_executable(ppcm_nlopt_tests test_nlopt_backend.cpp)
-target_link_libraries(ppcm_nlopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_nlopt_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_NLOPT)
+  # The NLopt backends (energy form) against newton-dense.
+  add_executable(ppcm_nlopt_tests test_nlopt_backend.cpp)
+  target_link_libraries(ppcm_nlopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_nlopt_tests DISCOVERY_TIMEOUT 60)
+endif()
 
-# The Ipopt backend against newton-dense. Its MUMPS is not thread-safe: the
-# tests solve one after another on one thread (separate processes are fine).
-add_executable(ppcm_ipopt_tests test_ipopt_backend.cpp)
-target_link_libraries(ppcm_ipopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_ipopt_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_IPOPT)
+  # The Ipopt backend against newton-dense. Its MUMPS is not thread-safe: the
+  # tests solve one after another on one thread (separate processes are fine).
+  add_executable(ppcm_ipopt_tests test_ipopt_backend.cpp)
+  target_link_libraries(ppcm_ipopt_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_ipopt_tests DISCOVERY_TIMEOUT 60)
+endif()
 
 # CI's benchmark floors (issue: a slower or less robust solver is noticed).
 # Alone on the machine, so that the ratios are not skewed by other tests.
@@ -70,16 +78,20 @@ add_executable(ppcm_inverse_objective_tests test_inverse_objectives.cpp)
 target_link_libraries(ppcm_inverse_objective_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_inverse_objective_tests DISCOVERY_TIMEOUT 60)
 
-# The Ceres backends (analytic and numeric Jacobian) against newton-dense.
-add_executable(ppcm_ceres_tests test_ceres_backend.cpp)
-target_link_libraries(ppcm_ceres_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_ceres_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_CERES)
+  # The Ceres backends (analytic and numeric Jacobian) against newton-dense.
+  add_executable(ppcm_ceres_tests test_ceres_backend.cpp)
+  target_link_libraries(ppcm_ceres_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_ceres_tests DISCOVERY_TIMEOUT 60)
+endif()
 
-# The NLopt inverse backends (SLSQP, multistart) against the Gauss-Newton
-# `newton` inverse backend and the forward round trip.
-add_executable(ppcm_nlopt_inverse_tests test_nlopt_inverse.cpp)
-target_link_libraries(ppcm_nlopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_nlopt_inverse_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_NLOPT)
+  # The NLopt inverse backends (SLSQP, multistart) against the Gauss-Newton
+  # `newton` inverse backend and the forward round trip.
+  add_executable(ppcm_nlopt_inverse_tests test_nlopt_inverse.cpp)
+  target_link_libraries(ppcm_nlopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_nlopt_inverse_tests DISCOVERY_TIMEOUT 60)
+endif()
 
 # Every inverse backend of the registry on every objective it supports.
 # Ipopt among them: one thread, solves one after another.
@@ -87,18 +99,22 @@ add_executable(ppcm_inverse_backend_tests test_inverse_backends.cpp)
 target_link_libraries(ppcm_inverse_backend_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_inverse_backend_tests DISCOVERY_TIMEOUT 60)
 
-# The Ceres inverse backend (penalty form), through the registry, against
-# the `newton` inverse backend and round trips.
-add_executable(ppcm_ceres_inverse_tests test_ceres_inverse.cpp)
-target_link_libraries(ppcm_ceres_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_ceres_inverse_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_CERES)
+  # The Ceres inverse backend (penalty form), through the registry, against
+  # the `newton` inverse backend and round trips.
+  add_executable(ppcm_ceres_inverse_tests test_ceres_inverse.cpp)
+  target_link_libraries(ppcm_ceres_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_ceres_inverse_tests DISCOVERY_TIMEOUT 60)
+endif()
 
-# The Ipopt inverse backend, through the registry, against the `newton`
-# inverse backend, the equilibrium analysis and forward round trips. MUMPS is
-# not thread-safe: the solves run one after another on the test's thread.
-add_executable(ppcm_ipopt_inverse_tests test_ipopt_inverse.cpp)
-target_link_libraries(ppcm_ipopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
-gtest_discover_tests(ppcm_ipopt_inverse_tests DISCOVERY_TIMEOUT 60)
+if(PPCM_WITH_IPOPT)
+  # The Ipopt inverse backend, through the registry, against the `newton`
+  # inverse backend, the equilibrium analysis and forward round trips. MUMPS is
+  # not thread-safe: the solves run one after another on the test's thread.
+  add_executable(ppcm_ipopt_inverse_tests test_ipopt_inverse.cpp)
+  target_link_libraries(ppcm_ipopt_inverse_tests PRIVATE ppcm::solvers GTest::gtest_main)
+  gtest_discover_tests(ppcm_ipopt_inverse_tests DISCOVERY_TIMEOUT 60)
+endif()
 
 # Every equilibrium at given inputs (seeded starts and deflation), and the
 # mirror symmetry of what is found.
@@ -151,3 +167,39 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   add_test(NAME ppcm_model_fuzzer_short
            COMMAND sh -c "d=$(mktemp -d) && $<TARGET_FILE:ppcm> model > $d/default.json && $<TARGET_FILE:ppcm_model_fuzzer> -seed=1 -runs=20000 $d; s=$?; rm -rf $d; exit $s")
 endif()
+
+# The installed package as a user sees it (tests/install_test.sh): this build
+# installed into a temporary prefix, examples/downstream built against it by
+# find_package(ppcm) and by pkg-config, run, its pose checked.
+add_test(NAME install_and_build_example
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR}/examples/downstream ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER} $<CONFIG>)
+set_tests_properties(install_and_build_example PROPERTIES TIMEOUT 600)
+
+# `ppcm batch` run as a user runs it: its answers against the single
+# commands' (cold and warm-started), merged shards, a bad line among good
+# ones, --csv, --jobs, and the refusal of bad batch options.
+add_executable(ppcm_batch_tests test_batch.cpp)
+target_link_libraries(ppcm_batch_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(ppcm_batch_tests PRIVATE PPCM_BINARY="$<TARGET_FILE:ppcm>")
+add_dependencies(ppcm_batch_tests ppcm)
+gtest_discover_tests(ppcm_batch_tests DISCOVERY_TIMEOUT 60)
+
+# The documentation against the tool (docs/): the model schema against what
+# the parser accepts and what `ppcm model` writes, and docs/cli.md against
+# every subcommand's --help (tests/check_model_schema.py, check_cli_doc.py).
+# The schema check needs python3-jsonschema (scripts/install-deps.sh); without
+# it the test fails and says so.
+find_program(PPCM_DOCS_PYTHON3 NAMES python3 HINTS /usr/bin)
+if(PPCM_DOCS_PYTHON3)
+  add_test(NAME docs_model_schema
+           COMMAND ${PPCM_DOCS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_model_schema.py $<TARGET_FILE:ppcm>
+                   ${PROJECT_SOURCE_DIR}/docs/model.schema.json)
+  add_test(NAME docs_cli_reference
+           COMMAND ${PPCM_DOCS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_cli_doc.py $<TARGET_FILE:ppcm>
+                   ${PROJECT_SOURCE_DIR}/docs/cli.md)
+else()
+  add_test(NAME docs_model_schema COMMAND sh -c "echo 'python3 not found: the model schema was not checked'; exit 1")
+  add_test(NAME docs_cli_reference COMMAND sh -c "echo 'python3 not found: docs/cli.md was not checked'; exit 1")
+endif()
+set_tests_properties(docs_model_schema docs_cli_reference PROPERTIES TIMEOUT 300)

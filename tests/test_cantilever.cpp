@@ -1,5 +1,5 @@
 // A single strip as a cantilever under a dead tip load against the public
-// table (MODEL.md §8), and the O(1/n^2) convergence of the discretisation.
+// table (docs/model.md §15), and the O(1/n^2) convergence of the discretisation.
 #include <cmath>
 #include <map>
 

@@ -103,7 +103,9 @@ TEST_P(CeresAgainstNewton, ReachesTheNewtonEquilibrium) {
   // From a nearby start, Levenberg-Marquardt with small damping takes
   // Newton's steps: quadratic convergence, a couple of iterations at most
   // more than Newton itself.
-  if (start == Start::kPerturbed) EXPECT_LE(rep.iterations, newton.iterations + 2);
+  if (start == Start::kPerturbed) {
+    EXPECT_LE(rep.iterations, newton.iterations + 2);
+  }
 
   const double bound = agreement_bound(p, x_newton, rep.residual_inf + newton.residual_inf);
   const ForwardLayout& L = p.layout();

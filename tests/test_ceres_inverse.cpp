@@ -314,6 +314,7 @@ Eigen::Matrix3d stiffness_at(const InverseEquilibrium& p, const Eigen::VectorXd&
 // Ipopt 0.0499, projected gradients 7e-9 and 2e-8), so it is not compared
 // there.
 TEST(CeresInverse, TargetStiffnessAgreesWithIpopt) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "compared with ipopt (PPCM_WITH_IPOPT=OFF)";
   const Model m = default_model();
   Agreement worst;
   for (std::size_t k = 0; k < kPoses.size(); ++k) {
@@ -339,6 +340,7 @@ TEST(CeresInverse, TargetStiffnessAgreesWithIpopt) {
 // after ~2700 iterations near the start, Ipopt 2.39e-4 with inputs 0.83 rad
 // away), so that pose is not compared; a third pose stands in for it.
 TEST(CeresInverse, MaxStiffnessAgreesWithIpopt) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "compared with ipopt (PPCM_WITH_IPOPT=OFF)";
   const Model m = default_model();
   const double l = characteristic_length(m);
   Agreement worst;

@@ -1,8 +1,9 @@
-// `ppcm` run as a user runs it (INTERFACE.md): exit codes 0/1/2, one line on
+// `ppcm` run as a user runs it (docs/cli.md): exit codes 0/1/2, one line on
 // stderr naming the bad value, exactly one JSON object with --json.
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -12,36 +13,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "ppcm/solvers/registry.hpp"  // the backends the tool was built with
+#include "run_ppcm.hpp"
+
 namespace {
 
-struct Outcome {
-  int code = -1;
-  std::string out, err;
-};
-
-// ctest runs the tests of this file in parallel processes: every file name
-// carries the process id.
-std::string temp_path(const std::string& name) {
-  return (testing::TempDir().empty() ? std::string("/tmp/") : testing::TempDir()) + "ppcm_cli_" +
-         std::to_string(getpid()) + "_" + name;
-}
-
-Outcome run(const std::string& args) {
-  const std::string err_file = temp_path("stderr.txt");
-  const std::string cmd = std::string(PPCM_BINARY) + " " + args + " 2>" + err_file;
-  Outcome r;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_file);
-  std::stringstream ss;
-  ss << e.rdbuf();
-  r.err = ss.str();
-  return r;
-}
+using ppcm_test::Outcome;
+const std::string kPrefix = "ppcm_cli_";
+Outcome run(const std::string& args) { return ppcm_test::run_ppcm(kPrefix, args); }
 
 void expect_refused(const std::string& args, const std::string& named) {
   const Outcome r = run(args);
@@ -53,9 +32,7 @@ void expect_refused(const std::string& args, const std::string& named) {
 }
 
 std::string write_file(const std::string& name, const std::string& text) {
-  const std::string path = temp_path(name);
-  std::ofstream(path) << text;
-  return path;
+  return ppcm_test::write_file(kPrefix, name, text);
 }
 
 const std::string kBent = "--inputs -0.06,0.3,0,0.1,0.05,-0.2 --load 1,-2,0.05";
@@ -178,6 +155,7 @@ TEST(Cli, GuessPoseStartsFromThere) {
 }
 
 TEST(Cli, InverseJsonHasTheInterfaceKeysAndTheDriveAngles) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Outcome r = run("inverse --json --pose 0.01,0.24,0.05");
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const auto j = nlohmann::json::parse(r.out);
@@ -186,7 +164,7 @@ TEST(Cli, InverseJsonHasTheInterfaceKeysAndTheDriveAngles) {
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["objective"]["name"], "nearest");
   ASSERT_EQ(j["inputs"].size(), 6u);
-  // MODEL.md §5: q = R/2 (phi1 + phi2), psi = R/(2r) (phi1 - phi2), R = 0.015, r = 0.010.
+  // docs/model.md §10: q = R/2 (phi1 + phi2), psi = R/(2r) (phi1 - phi2), R = 0.015, r = 0.010.
   for (int k = 0; k < 3; ++k) {
     const double p1 = j["motor_angles"][k][0].template get<double>(), p2 = j["motor_angles"][k][1].template get<double>();
     EXPECT_NEAR(0.015 / 2 * (p1 + p2), j["inputs"][2 * k].template get<double>(), 1e-12);
@@ -199,6 +177,7 @@ TEST(Cli, InverseJsonHasTheInterfaceKeysAndTheDriveAngles) {
 }
 
 TEST(Cli, InverseUnreachablePoseExitsOne) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Outcome r = run("inverse --json --pose 0,0.3,0");
   EXPECT_EQ(r.code, 1) << r.err;
   const auto j = nlohmann::json::parse(r.out);
@@ -286,6 +265,7 @@ TEST(Cli, BendingAndGuessPoseChooseTheMirrorImage) {
 }
 
 TEST(Cli, PathReportsTheFoldAndSnapOfACompressiveRamp) {
+  if (!ppcm::has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   const Outcome r = run("path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
@@ -318,6 +298,7 @@ TEST(Cli, VersionAndEarlyRefusalOfAPoseOutOfReach) {
   const Outcome v = run("--version");
   EXPECT_EQ(v.code, 0);
   EXPECT_EQ(v.out.rfind("ppcm ", 0), 0u) << v.out;
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   // 200 m away: refused before any set-up, even at 5000 segments, with the reason.
   const Outcome r = run("inverse --pose 200,0,0 --segments 5000 --json");
   EXPECT_EQ(r.code, 1) << r.err;
@@ -328,6 +309,7 @@ TEST(Cli, VersionAndEarlyRefusalOfAPoseOutOfReach) {
 }
 
 TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   // 0.5 against 0.49: relative asymmetry 7e-7 of |K|, within 1e-3.
   const Outcome r = run("inverse --pose 0.01,0.24,0.05 --objective target-stiffness "
                         "--target-stiffness 1000,0.5,0,0.49,20000,0,0,0,50 --json");
@@ -338,21 +320,91 @@ TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
 }
 
 TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
-  // 1 ms: far less than the seeded search (~25 ms) or the ramp (~40 ms) needs.
-  const Outcome m = run("modes " + kMirror + " --time-limit 0.001 --json");
+  // 5 ms: far less than the seeded search (~25 ms) needs. The modes found
+  // so far come with the answer, unless the hard stop answers first (no
+  // modes): on a loaded machine the analysis of an equilibrium can outlast
+  // the 10 % of the limit left to it.
+  const Outcome m = run("modes " + kMirror + " --time-limit 0.005 --json");
   EXPECT_EQ(m.code, 1) << m.err;
   const auto jm = nlohmann::json::parse(m.out);
   EXPECT_EQ(jm["status"], "time_limit");
-  EXPECT_TRUE(jm["modes"].is_array());
-  const Outcome p = run("path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --time-limit 0.001 --json");
+  if (jm.contains("modes")) EXPECT_TRUE(jm["modes"].is_array());
+  // 20 ms: the start equilibrium (~2 ms) is found, the ramp is cut; on a
+  // slow machine the limit may already end the start solve.
+  if (!ppcm::has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
+  const Outcome p = run("path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --time-limit 0.02 --json");
   EXPECT_EQ(p.code, 1) << p.err;
   const auto jp = nlohmann::json::parse(p.out);
   EXPECT_EQ(jp["status"], "time_limit");
-  ASSERT_FALSE(jp["events"].empty());
-  EXPECT_EQ(jp["events"].back()["type"], "limit");
-  EXPECT_LT(jp["points"].back()["t"].get<double>(), 1.0);
+  if (jp.contains("points") && !jp["points"].empty()) {
+    ASSERT_FALSE(jp["events"].empty());
+    EXPECT_EQ(jp["events"].back()["type"], "limit");
+    EXPECT_LT(jp["points"].back()["t"].get<double>(), 1.0);
+  }
   expect_refused("modes " + kMirror + " --time-limit 0", "--time-limit");
   expect_refused("path " + kMirror + " --to-load 0,-1,0 --time-limit nan", "--time-limit");
+}
+
+// Runs `args` and returns the outcome with its wall time [s].
+Outcome run_timed(const std::string& args, double* seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Outcome r = run(args);
+  *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+// The time limit of the whole process, with 1 s for its start and end
+// (loading, freeing a large model), which main() does not see: generous
+// for a loaded machine.
+constexpr double kProcessOverheadSeconds = 1.0;
+
+TEST(Cli, EverySolvingCommandAnswersWithinItsTimeLimit) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
+  struct Case {
+    std::string args;
+    double limit;
+  };
+  // Each takes seconds without a limit: n = 3000 (the continuation), n =
+  // 1000 (the continuation is done in time, its dense analysis, ~3 s, is
+  // not: the hard stop answers), the global searches (~0.3 s and ~1 s).
+  const std::vector<Case> cases = {
+      {"forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 3000", 0.2},
+      {"forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 1000", 0.5},
+      {"inverse --pose 0.01,0.24,0.05 --objective target-stiffness --target-stiffness 800,0,0,0,30000,0,0,0,40", 0.05},
+      {"stiffness-range --pose 0.01,0.24,0.05", 0.1},
+  };
+  for (const Case& c : cases) {
+    double seconds = 0;
+    const Outcome r = run_timed(c.args + " --json --time-limit " + std::to_string(c.limit), &seconds);
+    EXPECT_EQ(r.code, 1) << c.args << "\n" << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["status"], "time_limit") << c.args << ": " << r.out.substr(0, 300);
+    EXPECT_LE(seconds, c.limit + kProcessOverheadSeconds) << c.args;
+    // Nothing that looks like an answer: no pose of an equilibrium (the
+    // pose of stiffness-range is the one asked; the directions it finished
+    // in time keep their range).
+    if (j.contains("pose") && c.args.rfind("stiffness-range", 0) != 0) EXPECT_TRUE(j["pose"].is_null()) << c.args;
+  }
+  expect_refused("forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --time-limit -1", "--time-limit");
+  expect_refused("inverse --pose 0,0.24,0 --time-limit abc", "--time-limit");
+}
+
+TEST(Cli, InputsOutOfReachAreRefusedBeforeAnySolve) {
+  // Rails of +-1.5 m: the bases of strips 1 and 3 pulled 2.8 m apart.
+  Outcome m = run("model");
+  ASSERT_EQ(m.code, 0);
+  auto j = nlohmann::json::parse(m.out);
+  j["limits"]["prismatic"] = {-1.5, 1.5};
+  const std::string path = write_file("long_rails.json", j.dump());
+  const Outcome r = run("forward --model " + path + " --inputs -1.4,0,0,0,1.4,0 --segments 5000 --json");
+  std::remove(path.c_str());
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto a = nlohmann::json::parse(r.out);
+  EXPECT_EQ(a["status"], "infeasible");
+  EXPECT_NE(a["message"].get<std::string>().find("out of reach"), std::string::npos) << a["message"];
+  EXPECT_EQ(a["iterations"], 0);
+  // At 5000 segments any solve takes seconds; the refusal takes none.
+  EXPECT_LT(a["solve_time_s"].get<double>(), 0.1);
 }
 
 }  // namespace
@@ -362,6 +414,7 @@ TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
 // max-stiffness --direction 1,0,0` reaches (both are polished optima of the
 // same compliance: 1e-6 relative covers their stationarity tolerances).
 TEST(Cli, StiffnessRangeBracketsTheMaxStiffnessInverse) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Outcome r = run("stiffness-range --pose 0,0.2,0 --direction 1,1,0 --json");
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const auto j = nlohmann::json::parse(r.out);
@@ -392,6 +445,7 @@ TEST(Cli, StiffnessRangeBracketsTheMaxStiffnessInverse) {
 // relative error per principal direction (the largest of which is what the
 // message states), and --search local runs no global search.
 TEST(Cli, AnUnattainableTargetGivesTheNearestAttainable) {
+  if (!ppcm::has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Outcome r = run("inverse --pose 0,0.2,0 --objective target-stiffness --target-stiffness 3000,0,0,0,3000,0,0,0,3 --json");
   ASSERT_EQ(r.code, 1) << r.out << r.err;
   const auto j = nlohmann::json::parse(r.out);

@@ -42,7 +42,7 @@ ForwardResult solve(const Model& m, const Inputs& u, const Wrench& w, const std:
 }
 
 TEST(ForwardPhysics, HomeIsStraightWithTheFixedGuidedLateralStiffness) {
-  // K_xx = 3 * 12 EI / L^3 for three straight fixed-guided strips (MODEL.md §8).
+  // K_xx = 3 * 12 EI / L^3 for three straight fixed-guided strips (docs/model.md §15).
   const double EI = StripProperties().bending_stiffness(), L = 0.25;
   const double kxx = 3 * 12 * EI / (L * L * L);
   double previous_error = 0;
@@ -140,10 +140,15 @@ TEST(ForwardPhysics, UnreachableInputsAreReportedAsFailure) {
   // strips (0.25 m each) cannot span 1.2 - 0.08 m between them.
   Model m = model_with(20);
   m.prismatic_limits = {-1.0, 1.0};
+  // Refused before any solve (inputs_within_reach), with the pair and the
+  // distances: strips 1 and 2 are 0.6 m apart, at most 0.25 + 0.25 (+1e-3
+  // slack) + 0.04 m can span.
   const ForwardResult r = solve(m, make_inputs({-0.6, 0.0, 0.0, 0.0, 0.6, 0.0}), Wrench::Zero());
-  EXPECT_FALSE(r.report.converged());
-  EXPECT_NE(r.report.status, SolveStatus::kUnstable);
-  EXPECT_NE(r.report.message.find("stalled"), std::string::npos) << r.report.message;
+  EXPECT_EQ(r.report.status, SolveStatus::kInfeasible);
+  EXPECT_EQ(r.report.iterations, 0);
+  EXPECT_FALSE(r.has_equilibrium());
+  EXPECT_NE(r.report.message.find("strips 1 and 2 are 0.6 m apart"), std::string::npos) << r.report.message;
+  EXPECT_NE(r.report.message.find("0.5405 m"), std::string::npos) << r.report.message;
 }
 
 TEST(ForwardPhysics, ModeDescriptorsFollowTheInputs) {

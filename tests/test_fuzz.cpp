@@ -318,8 +318,13 @@ struct ProcessRun {
 };
 
 // Longer than any run here should take (the slowest are the time-limited
-// modes and path at 2 s): past it the run is killed and counts as a hang.
+// ones at 2 s): past it the run is killed and counts as a hang.
 constexpr double kWatchdogSeconds = 120;
+// A run with --time-limit S must end by S plus this: the start and end of
+// a process (loading the binary, freeing a large model), which the limit,
+// counted from main(), does not see; generous for a loaded machine and the
+// sanitized build.
+constexpr double kProcessOverheadSeconds = 1.0;
 
 ProcessRun run_ppcm(const std::vector<std::string>& args) {
   int out_pipe[2], err_pipe[2];
@@ -376,19 +381,38 @@ ProcessRun run_ppcm(const std::vector<std::string>& args) {
   return r;
 }
 
+// Whether an answer is of strips cut into 1 or 2 segments (a `segments`
+// key anywhere in it): they have no admissible motion, and no margin.
+bool of_rigid_strips(const json& j) {
+  if (j.is_object()) {
+    for (const auto& item : j.items())
+      if ((item.key() == "segments" && item.value().is_number() && item.value().get<double>() <= 2) ||
+          of_rigid_strips(item.value()))
+        return true;
+  } else if (j.is_array()) {
+    for (const auto& v : j)
+      if (of_rigid_strips(v)) return true;
+  }
+  return false;
+}
+
 // A value that must be a number in a converged answer is null: nlohmann
-// writes NaN and infinity as null. `stiffness` is null where C is singular.
-bool has_null(const json& j, std::string* where, const std::string& at = "") {
+// writes NaN and infinity as null. `stiffness` is null where C is singular,
+// `stability_margin` where the strips have no admissible motion (`rigid`:
+// 1 or 2 segments, README: the margin of a rigid structure).
+bool has_null(const json& j, std::string* where, bool rigid, const std::string& at = "") {
   if (j.is_null()) {
     *where = at;
     return true;
   }
   if (j.is_object()) {
     for (const auto& item : j.items())
-      if (item.key() != "stiffness" && has_null(item.value(), where, at + "/" + item.key())) return true;
+      if (item.key() != "stiffness" && !(rigid && item.key() == "stability_margin") &&
+          has_null(item.value(), where, rigid, at + "/" + item.key()))
+        return true;
   } else if (j.is_array()) {
     for (std::size_t i = 0; i < j.size(); ++i)
-      if (has_null(j[i], where, at + "/" + std::to_string(i))) return true;
+      if (has_null(j[i], where, rigid, at + "/" + std::to_string(i))) return true;
   }
   return false;
 }
@@ -405,6 +429,8 @@ struct RunStats {
   int runs = 0, json_answers = 0, converged = 0;
   double longest_time_limited = 0;  // [s] the longest run with a --time-limit, for the log
   double its_time_limit = 0;        // [s] that run's --time-limit
+  int time_limited = 0, ended_at_limit = 0;  // runs with a --time-limit; of them, answered time_limit
+  int past_limit = 0;                        // and ran past it
 
   std::string check(const std::vector<std::string>& args, const ProcessRun& r) {
     ++runs;
@@ -418,11 +444,18 @@ struct RunStats {
       if (!r.out.empty()) return "exit 2 with output on stdout: " + r.out.substr(0, 200);
       return "";
     }
-    for (std::size_t i = 0; i + 1 < args.size(); ++i)
-      if (args[i] == "--time-limit" && r.seconds > longest_time_limited) {
+    for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+      if (args[i] != "--time-limit") continue;
+      const double limit = std::strtod(args[i + 1].c_str(), nullptr);
+      ++time_limited;
+      ended_at_limit += r.out.find("time_limit") != std::string::npos;
+      if (r.seconds > longest_time_limited) {
         longest_time_limited = r.seconds;
-        its_time_limit = std::strtod(args[i + 1].c_str(), nullptr);
+        its_time_limit = limit;
       }
+      if (r.seconds > limit + kProcessOverheadSeconds && ++past_limit)
+        return "ran " + std::to_string(r.seconds) + " s, past its --time-limit of " + args[i + 1] + " s";
+    }
     const auto has = [&](const char* a) { return std::find(args.begin(), args.end(), a) != args.end(); };
     if (!has("--json") || has("-h") || has("--help")) return "";  // help is text
     json j;
@@ -438,7 +471,7 @@ struct RunStats {
     if (j["status"] == "converged") {
       ++converged;
       std::string where;
-      if (has_null(j, &where)) return "converged answer with null (NaN or infinity) at " + where;
+      if (has_null(j, &where, of_rigid_strips(j))) return "converged answer with null (NaN or infinity) at " + where;
     }
     return "";
   }
@@ -446,8 +479,9 @@ struct RunStats {
   void print(const std::string& what) const {
     std::cout << "[fuzz] " << what << ", seed " << seed() << ": " << runs << " runs;";
     for (const auto& [code, n] : by_exit) std::cout << " exit " << code << ": " << n << ";";
-    std::cout << " " << json_answers << " JSON answers, " << converged << " converged; the longest run with a "
-              << "--time-limit took " << longest_time_limited << " s (limit " << its_time_limit << " s)\n";
+    std::cout << " " << json_answers << " JSON answers, " << converged << " converged; " << time_limited
+              << " runs with a --time-limit, " << ended_at_limit << " of them ended by it, " << past_limit << " past it; the longest "
+              << "took " << longest_time_limited << " s (limit " << its_time_limit << " s)\n";
   }
 };
 
@@ -464,33 +498,40 @@ std::string csv(const std::vector<double>& v) {
 // A command line that the tool should answer cheaply: few segments, and a
 // --time-limit where the subcommand takes one.
 std::vector<std::string> valid_command(Random& rng) {
-  // From 3 segments: at 1 and 2 every answer breaks the contract the same
-  // way (FuzzFindings below), which would drown everything else.
-  const std::string n = std::to_string(3 + rng.below(6));
+  // 1 to 8 segments: cheap, and 1 and 2 are the rigid case (FuzzFindings).
+  const std::string n = std::to_string(1 + rng.below(8));
   auto inputs = [&] {
     return csv({rng.uniform(-0.09, -0.02), rng.uniform(-0.5, 0.5), rng.uniform(-0.03, 0.03), rng.uniform(-0.5, 0.5),
                 rng.uniform(0.02, 0.09), rng.uniform(-0.5, 0.5)});
   };
   auto load = [&] { return csv({rng.uniform(-2, 2), rng.uniform(-6, 2), rng.uniform(-0.1, 0.1)}); };
+  // Short limits end solves early (status time_limit), the long one lets most finish.
+  auto time_limit = [&] { return rng.pick(std::vector<std::string>{"0.05", "0.3", "2"}); };
   std::vector<std::string> a;
-  switch (rng.below(5)) {
+  switch (rng.below(6)) {
     case 0:
       a = {"forward", "--inputs", inputs(), "--load", load(), "--segments", n};
       if (rng.chance(0.3)) a.insert(a.end(), {"--solver", rng.pick(std::vector<std::string>{"newton-dense", "ceres", "ipopt", "nlopt"})});
       if (rng.chance(0.2)) a.insert(a.end(), {"--guess-pose", csv({rng.uniform(-0.02, 0.02), rng.uniform(0.22, 0.25), rng.uniform(-0.1, 0.1)})});
       if (rng.chance(0.1)) a.insert(a.end(), {"--bending", rng.pick(std::vector<std::string>{"1,1,1", "-1,1,-1", "1,-1,1"})});
+      if (rng.chance(0.3)) a.insert(a.end(), {"--time-limit", time_limit()});
       break;
     case 1:
       a = {"inverse", "--pose", csv({rng.uniform(-0.03, 0.03), rng.uniform(0.2, 0.26), rng.uniform(-0.2, 0.2)}),
            "--segments", n, "--solver", rng.pick(std::vector<std::string>{"newton", "newton", "ipopt", "nlopt", "ceres"})};
       if (rng.chance(0.3)) a.insert(a.end(), {"--objective", "max-stiffness", "--direction", "1,0,0"});
+      if (rng.chance(0.5)) a.insert(a.end(), {"--time-limit", time_limit()});
       break;
     case 2:
-      a = {"modes", "--inputs", inputs(), "--load", load(), "--segments", n, "--time-limit", "2"};
+      a = {"modes", "--inputs", inputs(), "--load", load(), "--segments", n, "--time-limit", time_limit()};
       break;
     case 3:
-      a = {"path", "--inputs", inputs(), "--to-load", load(), "--segments", n, "--time-limit", "2"};
+      a = {"path", "--inputs", inputs(), "--to-load", load(), "--segments", n, "--time-limit", time_limit()};
       if (rng.chance(0.3)) a.insert(a.end(), {"--to-inputs", inputs(), "--steps", std::to_string(1 + rng.below(60))});
+      break;
+    case 4:
+      a = {"stiffness-range", "--pose", csv({rng.uniform(-0.03, 0.03), rng.uniform(0.2, 0.26), rng.uniform(-0.2, 0.2)}),
+           "--segments", n, "--time-limit", time_limit()};
       break;
     default:
       a = {"model"};
@@ -649,10 +690,7 @@ TEST(FuzzModelFiles, StripsWhoseStiffnessOverflowsOrVanishesAreRefused) {
   }
 }
 
-// Findings of this fuzz, each kept as a test of its fix. The one still
-// disabled (the two-segment margin) waits for a decision on what margin a
-// structure without admissible motion has; it shows in ctest's log as
-// "Disabled".
+// Findings of this fuzz, each kept as a test of its fix.
 
 // guess_file.cpp takes limbs[j].points.back() without checking that the
 // array is not empty: a segmentation fault (exit 139).
@@ -673,16 +711,27 @@ TEST(FuzzFindings, AGuessFileWithAnEmptyPointsListIsRefused) {
   EXPECT_EQ(r.exit_code, 2);
 }
 
-// With 1 or 2 segments a strip has no joint motion left once its tip
-// follows the platform: the reduced Hessian is empty, the analysis returns
-// its starting value +infinity as the margin, and the JSON writes null.
-TEST(FuzzFindings, DISABLED_AConvergedAnswerWithTwoSegmentsHasAFiniteMargin) {
+// With 1 or 2 segments the strips have no joint motion left once their tips
+// follow the platform (3n + 3 unknowns, 9 closure conditions): the
+// equilibrium is rigid, stable without a margin to report, and the JSON
+// says so with a null margin (README). The fuzz first met this as a
+// "null in a converged answer".
+TEST(FuzzFindings, ATwoSegmentAnswerIsStableWithoutAMargin) {
   const std::vector<std::string> args = {"forward", "--inputs", "-0.05513,-0.4507,-0.002944,0.03696,0.0429,-0.4687",
                                          "--load", "-0.5755,-4.605,0.07504", "--segments", "2", "--json"};
   const ProcessRun r = run_ppcm(args);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   RunStats stats;
   EXPECT_EQ(stats.check(args, r), "");
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_TRUE(j["stability_margin"].is_null());
+  // Three segments leave 3 admissible motions: a margin again.
+  std::vector<std::string> three = args;
+  three[6] = "3";
+  const ProcessRun r3 = run_ppcm(three);
+  ASSERT_EQ(r3.exit_code, 0) << r3.err;
+  EXPECT_TRUE(json::parse(r3.out)["stability_margin"].is_number());
 }
 
 // A control character in a value is echoed into the message as it is: a

@@ -53,6 +53,7 @@ TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
   int checked = 0;
   for (const std::string solver : {"newton", "ipopt"})
   for (const Pose& p : kPoses) {
+    if (!has_inverse_backend(solver)) GTEST_SKIP() << "ipopt was not built (PPCM_WITH_IPOPT=OFF): newton's half only";
     InverseSolveOptions o;
     o.solver = solver;
     const InverseResult r = solve_inverse(m, p, Wrench::Zero(), nearest, o);
@@ -67,9 +68,10 @@ TEST(Inverse, NearestRoundTripsAcrossTheWorkspace) {
 }
 
 // Lowered and symmetric poses: the strips must bow, and the straight start
-// is singular (MODEL.md §7). Every objective's answer must be stable and
+// is singular (docs/model.md §14). Every objective's answer must be stable and
 // round-trip (expect_forward_reaches).
 TEST(Inverse, LoweredAndSymmetricPosesGetStableAnswersThatRoundTrip) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Model m = default_model();
   int checked = 0;
   for (const Pose& p : {Pose(0.0, 0.245, 0.0), Pose(0.0, 0.24, 0.0), Pose(0.01, 0.235, 0.0), Pose(0.0, 0.23, 0.0)})
@@ -107,6 +109,7 @@ TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
 }
 
 TEST(Inverse, UnreachablePoseIsAFailureWithoutAPoint) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   // 0.3 m above the rail: further than a 0.25 m strip reaches, refused
   // before any solve (no tracking step) with the distance.
   const Model m = default_model();
@@ -120,6 +123,7 @@ TEST(Inverse, UnreachablePoseIsAFailureWithoutAPoint) {
 }
 
 TEST(Inverse, LimitsThatExcludeTheSolutionAreReported) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   // Prismatic limits of +-1 cm cannot hold the platform 2 cm to the side.
   Model m = default_model();
   m.prismatic_limits = {-0.1, 0.1};
@@ -156,6 +160,7 @@ double relative_stiffness_error(const Eigen::Matrix3d& K, const Eigen::Matrix3d&
 }
 
 TEST(Inverse, EveryObjectiveRoundTrips) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Known k = known_equilibrium();
   const double l = characteristic_length(k.model);
   std::vector<std::unique_ptr<InverseObjective>> objectives;
@@ -176,6 +181,7 @@ TEST(Inverse, EveryObjectiveRoundTrips) {
 }
 
 TEST(Inverse, AKnownStiffnessIsRecovered) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Known k = known_equilibrium();
   const auto objective = make_target_stiffness_objective(k.K);
   const InverseResult r = solve_inverse(k.model, k.pose, Wrench::Zero(), *objective, {});
@@ -188,6 +194,7 @@ TEST(Inverse, AKnownStiffnessIsRecovered) {
 }
 
 TEST(Inverse, TheSamePoseHoldsLateralStiffnessesTenTimesApart) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   // The reason the manipulator is redundant: same pose, no load, K_xx of
   // the stiffest and the softest input sets found at least 10x apart.
   const Model m = default_model();
@@ -211,6 +218,7 @@ TEST(Inverse, TheSamePoseHoldsLateralStiffnessesTenTimesApart) {
 }
 
 TEST(Inverse, AnUnattainableTargetIsReportedWithItsBestPoint) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Known k = known_equilibrium();
   const auto objective = make_target_stiffness_objective(1e6 * Eigen::Matrix3d::Identity());
   const InverseResult r = solve_inverse(k.model, k.pose, Wrench::Zero(), *objective, {});

@@ -117,13 +117,16 @@ TEST_P(InverseBackendSolves, EveryObjectiveItSupports) {
     // stationarity test is relative 1e-5 in the gradient, and the value
     // error is second order in the distance to the optimum. A global
     // strategy may find a lower optimum elsewhere: no worse, then.
+    if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the reference optimum (PPCM_WITH_IPOPT=OFF)";
     Eigen::VectorXd y_ref = s.y;
     ASSERT_TRUE(make_inverse_backend("ipopt")->solve(problem, *objective, &y_ref).converged());
     const double f_ref = value_at(*objective, problem, y_ref);
     const double tol = 1e-6 * std::abs(f_ref) + 1e-10;
     if (backend == "nlopt-global") EXPECT_LE(f, f_ref + tol);
     else EXPECT_NEAR(f, f_ref, tol) << backend;
-    if (objective_name == "target-stiffness") EXPECT_TRUE(objective->met(f, nullptr)) << f;
+    if (objective_name == "target-stiffness") {
+      EXPECT_TRUE(objective->met(f, nullptr)) << f;
+    }
     ++checked;
   }
   EXPECT_EQ(checked, static_cast<int>(kPoses.size()));

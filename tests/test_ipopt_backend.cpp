@@ -233,10 +233,10 @@ INSTANTIATE_TEST_SUITE_P(AxialCompliance, IpoptAgainstNewton, ::testing::Bool(),
 // ---------------------------------------------------------------------------
 
 // Home, unloaded: the straight state is the equilibrium, but the axial forces
-// (the multipliers) are not determined there (MODEL.md §7). Ipopt must still
+// (the multipliers) are not determined there (docs/model.md §14). Ipopt must still
 // answer, with the straight pose and no self-stress: a self-stress would
 // change the lateral compliance, which must be newton-dense's and
-// L^3 / (3 * 12 EI) (MODEL.md §8) to the discretisation error.
+// L^3 / (3 * 12 EI) (docs/model.md §15) to the discretisation error.
 TEST(IpoptBackend, AnswersAtTheSingularHomeConfigurationWithoutSelfStress) {
   const Model m = default_model();
   const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
@@ -294,7 +294,7 @@ TEST(IpoptBackend, SharesAnAxialLoadAtHomeByLeastNorm) {
 }
 
 // A small lateral load at home: the platform moves by f / K_xx with
-// K_xx = 3 * 12 EI / L^3 (MODEL.md §8), to first order in the load.
+// K_xx = 3 * 12 EI / L^3 (docs/model.md §15), to first order in the load.
 TEST(IpoptBackend, LateralStiffnessAtHome) {
   const Model m = default_model();
   const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();

@@ -1,6 +1,6 @@
 // Limb chains and their product-of-exponentials kinematics
 // (core/include/ppcm/core/limb_chain.hpp, limb_kinematics.hpp): the reference
-// configuration against MODEL.md §2 and §4, and every derivative against
+// configuration against docs/model.md §2 and §4, and every derivative against
 // central differences at random joint values, on chains with and without
 // the axial compliance and on tilted, offset rails.
 //
@@ -96,7 +96,7 @@ MatrixXd central_difference(const std::function<VectorXd(const VectorXd&)>& f, c
   return ppcm::testing_support::central_difference(f, x, h);
 }
 
-// --- the reference configuration (MODEL.md §2, §4) ---------------------------
+// --- the reference configuration (docs/model.md §2, §4) ---------------------------
 
 TEST(LimbChain, StructureAndStiffness) {
   Model m = ppcm::default_model();
@@ -113,7 +113,7 @@ TEST(LimbChain, StructureAndStiffness) {
     EXPECT_EQ(c.types[1], JointType::kRevolute);
     EXPECT_DOUBLE_EQ(c.segment_length, l);
     EXPECT_DOUBLE_EQ(c.strip_length, s.length);
-    // EI = 206e9 * 0.01 * 0.0005^3 / 12 = 0.0214583 N m^2 (MODEL.md §3).
+    // EI = 206e9 * 0.01 * 0.0005^3 / 12 = 0.0214583 N m^2 (docs/model.md §12).
     EXPECT_NEAR(s.bending_stiffness(), 0.0214583, 1e-7);
     for (int seg = 0; seg < n; ++seg) {
       const int r = ppcm::passive_revolute_index(m.discretization, seg);
@@ -169,7 +169,7 @@ TEST(LimbKinematics, ActuatedJointsSlideAlongTheRailAndTilt) {
     EXPECT_TRUE(matrices_near(kin.tip.t, rail.origin + q * rail.direction + L * se2::unit(alpha), kExactTol));
     EXPECT_NEAR(kin.tip.angle, alpha, kExactTol);
   }
-  // psi > 0 tilts the default strip towards -x (MODEL.md §2).
+  // psi > 0 tilts the default strip towards -x (docs/model.md §2).
   const LimbChain c = ppcm::make_limb_chain(ppcm::default_model(), 0);
   VectorXd x = VectorXd::Zero(c.num_joints());
   x(1) = 0.2;

@@ -1,4 +1,4 @@
-// Model files (MODEL.md §3): the default template, round trips, and that
+// Model files (docs/model.md §12): the default template, round trips, and that
 // every refusal names the key path and the offending value.
 #include <cmath>
 #include <cstdio>
@@ -94,7 +94,7 @@ TEST(ModelJson, DefaultPrintsTheValuesOfModelMd) {
   EXPECT_EQ(links["youngs_modulus"].get<double>(), 206e9);
   const double ei = links["youngs_modulus"].get<double>() * links["width"].get<double>() *
                     std::pow(links["thickness"].get<double>(), 3) / 12.0;
-  // MODEL.md prints EI = 0.0214583 (6 digits, 1.6e-6 below the exact
+  // The specification prints EI = 0.0214583 (6 digits, 1.6e-6 below the exact
   // 0.02145833...): within half a unit of its last digit, and 1e-6 relative of
   // the exact value.
   EXPECT_NEAR(ei, 0.0214583, 0.5e-7);

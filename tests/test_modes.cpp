@@ -282,7 +282,7 @@ TEST(Modes, ListIsConvergedDistinctAndOrdered) {
       EXPECT_TRUE(m.report.converged()) << c.name << ", mode " << i + 1 << ": " << m.report.message;
       // Converged by the undeflated residual, recomputed here.
       EXPECT_LE(residual_inf(problem, m.state), 1e-10) << c.name << ", mode " << i + 1;
-      // The energy of the list is V of MODEL.md §6, recomputed from theta
+      // The energy of the list is V of docs/model.md §11, recomputed from theta
       // and the pose (J, round-off of a sum of O(1) terms).
       double V = -c.load.dot(m.state.segment<3>(layout().pose()));
       for (int j = 0; j < kNumLimbs; ++j) {
@@ -343,6 +343,7 @@ TEST(Modes, MirroredInputsOfABentCaseGiveTheMirroredStableModes) {
 }
 
 TEST(Modes, BackendWithoutDeflationStillFindsTheSeededModes) {
+  if (!has_forward_backend("ceres")) GTEST_SKIP() << "needs the ceres backend (PPCM_WITH_CERES=OFF)";
   // Ceres cannot deflate: the seeded starts alone, and the message says so.
   const auto man = default_manipulator();
   ModesOptions o;

@@ -149,7 +149,7 @@ TEST_P(NloptBackend, RecoversTheTipWrenchesOfNewtonDenseAtItsEquilibrium) {
 }
 
 TEST_P(NloptBackend, GivesTheMinimumNormWrenchesAtTheRankDeficientHome) {
-  // Straight parallel strips under a vertical load (MODEL.md §7): any
+  // Straight parallel strips under a vertical load (docs/model.md §14): any
   // self-balanced set of axial forces can be added, A is rank-deficient.
   // Platform equilibrium and the moment balance fix f1 = f3, f1 + f2 + f3 =
   // fy; the minimum-norm member shares the load equally: fy / 3 per strip.

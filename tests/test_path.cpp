@@ -126,6 +126,7 @@ TEST(PathLoadJacobian, MatchesCentralDifferences) {
 }
 
 TEST(Path, CompressiveRampFindsFoldAndSnaps) {
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   auto m = default_manipulator();
   ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
   ASSERT_TRUE(start.analysis.stable);
@@ -212,6 +213,7 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
 }
 
 TEST(Path, FoldWithoutSnapEndsInLimit) {
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   auto m = default_manipulator();
   ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
   PathOptions opt;
@@ -239,6 +241,7 @@ TEST(Path, FoldWithoutSnapEndsInLimit) {
 }
 
 TEST(Path, EventFreeInputAndLoadPathReachesTheEnd) {
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   // A bent, loaded configuration moved in all six inputs and the load.
   auto m = default_manipulator();
   const Inputs u0 = make_inputs(-0.06, 0.3, 0.0, 0.1, 0.05, -0.2);
@@ -303,6 +306,7 @@ TEST(Path, EventFreeInputAndLoadPathReachesTheEnd) {
 }
 
 TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   // Home with axial compliance (so the straight strips' axial forces are
   // determined and the straight branch is regular) under a compressive
   // dead load: the straight, symmetric branch goes on through the sway
@@ -342,7 +346,8 @@ TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
 }
 
 TEST(Path, SingularStartAtHome) {
-  // Home: parallel straight strips, the singular point of MODEL.md §7 (the
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
+  // Home: parallel straight strips, the singular point of docs/model.md §14 (the
   // axial forces are not determined; moving the outer drives apart is a
   // bifurcation, the middle strip must bow one way or the other). The path
   // must still leave it: first by a natural-parameter step, then onwards.

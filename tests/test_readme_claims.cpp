@@ -1,6 +1,6 @@
 // Claims of the README's "Validation" section that no other test put to a
 // test that could fail:
-//   - the differential drive (MODEL.md §5, eq. 10) with radii other than the
+//   - the differential drive (docs/model.md §10) with radii other than the
 //     default, in the library and through `ppcm inverse --model`;
 //   - the Cartesian stiffness with axial compliance against finite
 //     differences of whole solves, in every direction;

@@ -36,7 +36,7 @@ using Eigen::VectorXd;
 // x(t) = x0 + B t + N s(t): N spans the constraint normals at x0 and s(t)
 // solves c(x(t)) = 0. At a constrained stationary point the Hessian of
 // V(x(t)) at t = 0 is B^T (Hess V - lambda . Hess c) B: the reduced Hessian
-// of MODEL.md §5 in the basis B.
+// of docs/model.md §7 in the basis B.
 class EnergyOnManifold {
  public:
   EnergyOnManifold(const EnergyEquilibrium& problem, const VectorXd& x0)
@@ -215,7 +215,7 @@ TEST(Stability, MarginAgreesWithTheEnergysHessianOnTheClosureManifold) {
 // Home under (0, -f, 0): the straight strips, solved by Newton from the
 // previous load's state (continuation), which stays on the straight branch.
 // Inextensible (the paper's model), the axial forces are not determined at
-// home (a self-stress, MODEL.md §7), and the margin depends on how the load
+// home (a self-stress, docs/model.md §14), and the margin depends on how the load
 // is split between the strips. Newton's minimum-norm steps give a split
 // within 0.2 % of f/3 per strip, which the sway load feels only to second
 // order (the sum of the strips' sway stiffnesses is linear in the forces to
@@ -301,8 +301,8 @@ double sway_buckling_load(int segments, bool axial) {
 }
 
 TEST(Stability, HomeLosesStabilityAtTheSwayBucklingLoadOfThreeStrips) {
-  // The n-R linkage converges to the elastica with error O(1/n^2) (MODEL.md
-  // §4). Measured: -0.013 % at n = 80 (inextensible), so 1 % holds with a
+  // The n-R linkage converges to the elastica with error O(1/n^2) (docs/model.md
+  // §3). Measured: -0.013 % at n = 80 (inextensible), so 1 % holds with a
   // margin of 80; the error quarters with each doubling of n, and the
   // Richardson limit is 3 pi^2 EI / L^2 itself.
   for (bool axial : {false, true}) {

@@ -35,6 +35,7 @@ void expect_meets(const InverseResult& r, const AttainableTarget& t) {
 // Local ipopt misses most of these targets (the README's study); the global
 // search must meet each. Seed 7: three targets, ~1 s.
 TEST(GlobalSearch, MeetsAttainableTargets) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Model model = default_model();
   int checked = 0;
   for (const AttainableTarget& t : attainable_targets(model, 3, 7)) {
@@ -55,6 +56,7 @@ TEST(GlobalSearch, MeetsAttainableTargets) {
 // the objective's metric, exit status infeasible, stable, and no worse than
 // the best of 20 local ipopt solves from random start inputs.
 TEST(GlobalSearch, NearestAttainableIsNoWorseThanTwentyLocalStarts) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   const Model model = default_model();
   const Pose pose(0.0, 0.2, 0.0);
   const Eigen::Matrix3d K = Eigen::Vector3d(3000, 3000, 3).asDiagonal();
@@ -91,6 +93,7 @@ TEST(GlobalSearch, NearestAttainableIsNoWorseThanTwentyLocalStarts) {
 // solve from the guessed pose finds that equilibrium and that stiffness),
 // and the least is below the greatest.
 TEST(StiffnessRange, BracketsTheMaxStiffnessInverseAndRoundTrips) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, stiffness_range's polish (PPCM_WITH_IPOPT=OFF)";
   const Model model = default_model();
   const Pose pose(0.0, 0.2, 0.0);
   const StiffnessRangeResult range = stiffness_range(model, pose, Wrench::Zero(), {Eigen::Vector3d::UnitX()});
@@ -135,6 +138,7 @@ TEST(RedundancyCache, RepeatsAndNearbyPosesReuseTheSampling) {
 // pose where the previous answer's branch does not reach the target goes
 // cold: at most two here).
 TEST(InverseTracking, FollowsAttainableTargetsWarm) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the tracker's default (PPCM_WITH_IPOPT=OFF)";
   const Model model = default_model();
   const auto manipulator = make_manipulator(model);
   const ForwardLayout FL{model.passive_joints_per_limb()};
@@ -173,6 +177,7 @@ TEST(InverseTracking, FollowsAttainableTargetsWarm) {
 // first answered warm (refined, then polished by ipopt), and each is a local
 // optimum: ipopt from it again improves by no more than 1e-6 relative.
 TEST(InverseTracking, MaxStiffnessAnswersAreLocalOptima) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the tracker's default (PPCM_WITH_IPOPT=OFF)";
   const Model model = default_model();
   std::vector<Pose> poses;
   for (int k = 0; k <= 5; ++k) poses.push_back(Pose(0.004 * k, 0.2, 0.0));
@@ -189,8 +194,9 @@ TEST(InverseTracking, MaxStiffnessAnswersAreLocalOptima) {
     double before, after;
     ASSERT_TRUE(objective->evaluate(problem, y, &before, nullptr));
     const SolveReport polish = make_inverse_backend("ipopt")->solve(problem, *objective, &y);
-    if (polish.converged() && objective->evaluate(problem, y, &after, nullptr))
+    if (polish.converged() && objective->evaluate(problem, y, &after, nullptr)) {
       EXPECT_GE(after, before * (1 - 1e-6)) << "pose " << k;
+    }
   }
   EXPECT_EQ(warm, int(poses.size()) - 1);
 }

@@ -84,7 +84,7 @@ TEST(WrenchChart, ComplianceMatchesTheAnalysis) {
     const ChartWrenches z = chart.wrenches_of(k.y);
     ASSERT_TRUE(chart.shoot(z, true, &p));
     Eigen::Matrix3d C;
-    ASSERT_TRUE(chart.compliance(z, p, &C));
+    ASSERT_TRUE(chart.compliance(p, &C));
     const InverseEquilibrium problem(k.manipulator, k.pose, k.load);
     const Eigen::Matrix3d C_ref = analyze_inverse_point(problem, k.y).compliance;
     EXPECT_LT((C - C_ref).lpNorm<Eigen::Infinity>(), 1e-7 * C_ref.lpNorm<Eigen::Infinity>())

@@ -42,6 +42,28 @@ void check_inputs(const Model& model, const Inputs& u) {
   }
 }
 
+bool inputs_within_limits(const Model& model, const Inputs& u, double prismatic_margin, double revolute_margin) {
+  for (int i = 0; i < 6; ++i) {
+    const bool prismatic = i % 2 == 0;
+    const Range& r = prismatic ? model.prismatic_limits : model.revolute_limits;
+    const double margin = prismatic ? prismatic_margin : revolute_margin;
+    if (!(u(i) >= r.min - margin && u(i) <= r.max + margin)) return false;
+  }
+  return true;
+}
+
+Inputs scaled_inputs(const Inputs& u, double length) {
+  Inputs m = u;
+  for (int j = 0; j < kNumLimbs; ++j) m(2 * j) /= length;
+  return m;
+}
+
+Inputs unscaled_inputs(const Inputs& scaled, double length) {
+  Inputs u = scaled;
+  for (int j = 0; j < kNumLimbs; ++j) u(2 * j) *= length;
+  return u;
+}
+
 std::string limb_order(const Inputs& u) {
   std::array<int, kNumLimbs> idx{0, 1, 2};
   std::stable_sort(idx.begin(), idx.end(),
@@ -69,6 +91,51 @@ std::array<double, 2> motor_angles(const DifferentialDrive& drive, double q, dou
   // psi = R/(2r) (phi1 - phi2), q = R/2 (phi1 + phi2)
   const double R = drive.wheel_radius, r = drive.passive_radius;
   return {(q + r * psi) / R, (q - r * psi) / R};
+}
+
+namespace {
+// The 1e-3 L of slack for axial stretching (and round-off).
+constexpr double kReachSlack = 1e-3;
+}  // namespace
+
+bool pose_within_reach(const Model& m, const Pose& pose, std::string* why) {
+  const se2::SE2 P{pose.head<2>(), pose(2)};
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const se2::Vec2 clamp = se2::act(P, m.attachments[j]);
+    const Rail& rail = m.rails[j];
+    const double along = std::clamp((clamp - rail.origin).dot(rail.direction), m.prismatic_limits.min,
+                                    m.prismatic_limits.max);
+    const double distance = (clamp - rail.origin - along * rail.direction).norm();
+    const double length = m.strips[j].length;
+    if (!(distance <= length * (1 + kReachSlack))) {
+      std::ostringstream os;
+      os << "the pose is out of reach: the clamp of strip " << j + 1 << " is " << distance
+         << " m from the nearest base position its rail allows, farther than the strip length " << length << " m";
+      if (why) *why = os.str();
+      return false;
+    }
+  }
+  return true;
+}
+
+bool inputs_within_reach(const Model& m, const Inputs& u, std::string* why) {
+  for (int i = 0; i < kNumLimbs; ++i) {
+    for (int j = i + 1; j < kNumLimbs; ++j) {
+      const se2::Vec2 bi = m.rails[i].origin + u(2 * i) * m.rails[i].direction;
+      const se2::Vec2 bj = m.rails[j].origin + u(2 * j) * m.rails[j].direction;
+      const double gap = (bi - bj).norm();
+      const double span = (m.strips[i].length + m.strips[j].length) * (1 + kReachSlack) +
+                          (m.attachments[i] - m.attachments[j]).norm();
+      if (!(gap <= span)) {
+        std::ostringstream os;
+        os << "the inputs are out of reach: the bases of strips " << i + 1 << " and " << j + 1 << " are " << gap
+           << " m apart, farther than their two lengths plus the distance between their clamps (" << span << " m)";
+        if (why) *why = os.str();
+        return false;
+      }
+    }
+  }
+  return true;
 }
 
 StraightConfiguration straight_configuration(const Model& model) {

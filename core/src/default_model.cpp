@@ -5,7 +5,7 @@
 namespace ppcm {
 
 Model default_model() {
-  Model m;  // strips, rails, drive and discretisation default to MODEL.md §3
+  Model m;  // strips, rails, drive and discretisation default to docs/model.md §12
   m.attachments = {Eigen::Vector2d(-0.04, 0.0), Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.04, 0.0)};
   m.clamp_angles = {0.0, 0.0, 0.0};
   m.prismatic_limits = {-0.20, 0.20};

@@ -1,4 +1,4 @@
-// Model files (MODEL.md §3). Reading checks the shape and types of the JSON at
+// Model files (docs/model.md §12). Reading checks the shape and types of the JSON at
 // each key path; validate() checks the values. Both put the key path and the
 // offending value in the message, so the command line can print it as is.
 #include "ppcm/core/model_json.hpp"
@@ -185,7 +185,7 @@ void validate_model(const Model& m, bool shared_links) {
   if (n < 1 || n > 5000) fail(std::string(kSegmentsRule) + " (got " + std::to_string(n) + ")");
 }
 
-using ojson = nlohmann::ordered_json;  // written in MODEL.md's key order
+using ojson = nlohmann::ordered_json;  // written in the documented key order (docs/model.md §13)
 ojson to_json(const Eigen::Vector2d& v) { return ojson::array({v.x(), v.y()}); }
 ojson to_json(const Range& r) { return ojson::array({r.min, r.max}); }
 ojson to_json(const StripProperties& s) {

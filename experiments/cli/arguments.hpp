@@ -1,4 +1,4 @@
-// Strict parsing of command-line values (INTERFACE.md): comma-separated
+// Strict parsing of command-line values (docs/cli.md): comma-separated
 // vectors without spaces, finite numbers only, the exact count. Errors are
 // UsageError with one line naming the option and the offending text.
 #pragma once

@@ -1,5 +1,6 @@
 #include "commands.hpp"
 
+#include <algorithm>
 #include <sstream>
 
 #include <CLI/CLI.hpp>
@@ -42,12 +43,36 @@ int run_model(const Model& model, std::ostream& out) {
 }
 
 void add_start_options(CLI::App* cmd, StartArgs& a) {
-  cmd->add_option("--solver", a.solver, "forward backend: " + choices(forward_backend_names()))->capture_default_str();
+  cmd->add_option("--solver", a.solver, "forward backend: " + choices(forward_backend_names()))
+      ->capture_default_str()
+      ->type_name("NAME");
   cmd->add_option("--guess-pose", a.guess_pose,
-                  "x,y,phi [m, rad]: the equilibrium at (or nearest to) this pose, instead of continuation");
+                  "x,y,phi [m, m, rad]: the equilibrium at (or nearest to) this pose, instead of continuation")
+      ->type_name("X,Y,PHI");
   cmd->add_option("--guess", a.guess_file,
-                  "FILE (- for stdin): restart from the equilibrium in a JSON written by forward, modes or path");
-  cmd->add_option("--bending", a.bending, "s1,s2,s3 (each +1 or -1): the stable equilibrium with this bending");
+                  "FILE (- for stdin): restart from the equilibrium in a JSON written by forward, inverse, modes "
+                  "or path")
+      ->type_name("FILE");
+  cmd->add_option("--bending", a.bending, "s1,s2,s3 (each +1 or -1): the stable equilibrium with this bending")
+      ->type_name("S1,S2,S3");
+}
+
+void add_time_limit_option(CLI::App* cmd, std::optional<std::string>& time_limit) {
+  cmd->add_option("--time-limit", time_limit,
+                  "S [s]: answer within S seconds; when it runs out: exit 1, status time_limit, with the best "
+                  "point found so far if any (default: no limit)")
+      ->type_name("S");
+}
+
+double parse_time_limit(const std::optional<std::string>& text) {
+  if (!text) return 0.0;
+  const double s = parse_number("--time-limit", *text);
+  if (!(s > 0)) throw UsageError("--time-limit must be > 0 s (got '" + *text + "')");
+  return s;
+}
+
+Deadline solve_deadline(const std::optional<std::string>& text) {
+  return Deadline::in(kSolveShareOfTimeLimit * parse_time_limit(text));
 }
 
 namespace {
@@ -62,12 +87,14 @@ void check_solver(const std::string& solver) {
 
 // The start equilibrium of forward and path: continuation from home, a
 // guessed pose, a state read back, or a bending signature.
-ForwardResult start_equilibrium(const Model& model, const Inputs& u, const Wrench& load, const StartArgs& a) {
+ForwardResult start_equilibrium(const Model& model, const Inputs& u, const Wrench& load, const StartArgs& a,
+                                const Deadline& deadline) {
   check_solver(a.solver);
   if ((a.guess_pose ? 1 : 0) + (a.guess_file ? 1 : 0) > 1)
     throw UsageError("--guess-pose and --guess choose the start two ways: give one");
   ForwardSolveOptions opt;
   opt.solver = a.solver;
+  opt.deadline = deadline;
   if (a.guess_pose) opt.guess_pose = Pose(parse_vector("--guess-pose", *a.guess_pose, 3));
   if (a.guess_file) opt.guess_state = read_guess_state(*a.guess_file, model);
   const auto manipulator = make_manipulator(model);
@@ -93,7 +120,9 @@ int run_forward(const Model& model, const CommonOptions& common, const ForwardAr
   const Inputs u = parse_vector("--inputs", a.inputs, 6);
   check_inputs(model, u);
   const Wrench load = parse_load(a.load, "--load");
-  const ForwardResult r = start_equilibrium(model, u, load, a.start);
+  const Deadline deadline = solve_deadline(a.time_limit);
+  const auto cold = [&] { return start_equilibrium(model, u, load, a.start, deadline); };
+  const ForwardResult r = a.solve ? a.solve(u, load, deadline, cold) : cold();
   const auto j = forward_json(model, r);
   if (common.json) out << j.dump() << "\n";
   else out << forward_text(j);
@@ -101,23 +130,21 @@ int run_forward(const Model& model, const CommonOptions& common, const ForwardAr
 }
 
 void add_modes_options(CLI::App* cmd, ModesArgs& a) {
-  cmd->add_option("--inputs", a.inputs, "q1,psi1,q2,psi2,q3,psi3 [m, rad]")->required();
-  cmd->add_option("--load", a.load, "fx,fy,mz on the platform origin [N, N m]");
+  cmd->add_option("--inputs", a.inputs, "q1,psi1,q2,psi2,q3,psi3 [m, rad]")
+      ->required()
+      ->type_name("Q1,PSI1,Q2,PSI2,Q3,PSI3");
+  cmd->add_option("--load", a.load, "fx,fy,mz on the platform origin, world frame [N, N, N m] (default 0,0,0)")
+      ->type_name("FX,FY,MZ");
   cmd->add_option("--solver", a.solver,
                   "forward backend (deflation with newton, newton-dense): " + choices(forward_backend_names()))
-      ->capture_default_str();
-  cmd->add_option("--time-limit", a.time_limit, "S [s]: stop starting new solves after S, return what was found");
+      ->capture_default_str()
+      ->type_name("NAME");
+  add_time_limit_option(cmd, a.time_limit);
+  cmd->footer("Examples:\n"
+              "  ppcm modes --inputs -0.04,-0.3,0,0,0.04,0.3\n"
+              "  ppcm modes --inputs -0.05,0.1,0,0,0.05,-0.1 --load 0.3,-6,0 --json\n\n" +
+              cmd->get_footer());
 }
-
-namespace {
-// --time-limit S: a positive, finite number of seconds.
-double parse_time_limit(const std::optional<std::string>& text) {
-  if (!text) return 0.0;
-  const double s = parse_number("--time-limit", *text);
-  if (!(s > 0)) throw UsageError("--time-limit must be > 0 s (got '" + *text + "')");
-  return s;
-}
-}  // namespace
 
 int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& a, std::ostream& out) {
   const Inputs u = parse_vector("--inputs", a.inputs, 6);
@@ -126,7 +153,7 @@ int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& 
   check_solver(a.solver);
   ModesOptions opt;
   opt.solver = a.solver;
-  opt.time_limit_s = parse_time_limit(a.time_limit);
+  opt.time_limit_s = kSolveShareOfTimeLimit * parse_time_limit(a.time_limit);
   const ModesResult r = find_modes(model, u, load, opt);
   const auto j = modes_json(model, r);
   out << (common.json ? j.dump() + "\n" : modes_text(j));
@@ -134,13 +161,22 @@ int run_modes(const Model& model, const CommonOptions& common, const ModesArgs& 
 }
 
 void add_path_options(CLI::App* cmd, PathArgs& a) {
-  cmd->add_option("--inputs", a.inputs, "U0 = q1,psi1,...: the inputs at t = 0 [m, rad]")->required();
-  cmd->add_option("--load", a.load, "F0 = fx,fy,mz at t = 0 [N, N m]");
-  cmd->add_option("--to-inputs", a.to_inputs, "U1: the inputs at t = 1 (default U0)");
-  cmd->add_option("--to-load", a.to_load, "F1: the load at t = 1 (default F0)");
-  cmd->add_option("--steps", a.steps, "nominal steps of the continuation (default 50)");
-  cmd->add_option("--time-limit", a.time_limit, "S [s]: end the path after S (exit 1, a limit event)");
+  cmd->add_option("--inputs", a.inputs, "q1,psi1,q2,psi2,q3,psi3: the inputs at t = 0 [m, rad]")
+      ->required()
+      ->type_name("U0");
+  cmd->add_option("--load", a.load, "fx,fy,mz: the load at t = 0 [N, N, N m] (default 0,0,0)")->type_name("F0");
+  cmd->add_option("--to-inputs", a.to_inputs, "q1,...,psi3: the inputs at t = 1 [m, rad] (default U0)")
+      ->type_name("U1");
+  cmd->add_option("--to-load", a.to_load, "fx,fy,mz: the load at t = 1 [N, N, N m] (default F0)")->type_name("F1");
+  cmd->add_option("--steps", a.steps, "nominal steps of the continuation, 1 to 100000 (default 50)")->type_name("N");
+  add_time_limit_option(cmd, a.time_limit);
   add_start_options(cmd, a.start);
+  cmd->footer("Needs --to-inputs, --to-load or both; the inputs and load move on the straight segment from t = 0 "
+              "to t = 1.\n"
+              "Examples:\n"
+              "  ppcm path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0\n"
+              "  ppcm path --inputs -0.04,0,0,0,0.04,0 --to-inputs -0.06,0.3,0,0.1,0.05,-0.2 --steps 100 --json\n\n" +
+              cmd->get_footer());
 }
 
 int run_path(const Model& model, const CommonOptions& common, const PathArgs& a, std::ostream& out) {
@@ -153,8 +189,9 @@ int run_path(const Model& model, const CommonOptions& common, const PathArgs& a,
   const Wrench f1 = a.to_load ? Wrench(parse_vector("--to-load", *a.to_load, 3)) : f0;
   PathOptions opt;
   if (a.steps) opt.steps = parse_int("--steps", *a.steps, 1, 100000);
-  opt.time_limit_s = parse_time_limit(a.time_limit);
-  const ForwardResult start = start_equilibrium(model, u0, f0, a.start);
+  const Deadline deadline = solve_deadline(a.time_limit);
+  const ForwardResult start = start_equilibrium(model, u0, f0, a.start, deadline);
+  if (!deadline.none()) opt.time_limit_s = std::max(1e-3, deadline.remaining_s());
   if (!start.report.converged()) {
     nlohmann::ordered_json j;
     j["status"] = to_string(start.report.status);
@@ -172,24 +209,46 @@ int run_path(const Model& model, const CommonOptions& common, const PathArgs& a,
 }
 
 void add_inverse_options(CLI::App* cmd, InverseArgs& a) {
-  cmd->add_option("--pose", a.pose, "x,y,phi [m, rad]")->required();
-  cmd->add_option("--load", a.load, "fx,fy,mz [N, N m]");
+  cmd->add_option("--pose", a.pose, "x,y,phi of the platform [m, m, rad]")->required()->type_name("X,Y,PHI");
+  cmd->add_option("--load", a.load, "fx,fy,mz on the platform origin, world frame [N, N, N m] (default 0,0,0)")
+      ->type_name("FX,FY,MZ");
   cmd->add_option("--objective", a.objective, "what resolves the redundancy: " + choices(objective_names()))
-      ->capture_default_str();
-  cmd->add_option("--target-stiffness", a.target_stiffness, "k11,...,k33 (rows)");
-  cmd->add_option("--direction", a.direction, "dx,dy,dphi");
-  cmd->add_option("--start-inputs", a.start_inputs, "q1,psi1,...,psi3");
-  cmd->add_option("--solver", a.solver, "inverse backend (default ipopt): " + choices(inverse_backend_names()));
+      ->capture_default_str()
+      ->type_name("NAME");
+  cmd->add_option("--target-stiffness", a.target_stiffness,
+                  "the 3 x 3 K = d(fx,fy,mz)/d(x,y,phi) by rows, symmetric [N/m, N/rad; N m/m, N m/rad] "
+                  "(only with --objective target-stiffness)")
+      ->type_name("K11,...,K33");
+  cmd->add_option("--direction", a.direction,
+                  "dx,dy,dphi [m, m, rad], not zero (only with --objective max-stiffness)")
+      ->type_name("DX,DY,DPHI");
+  cmd->add_option("--start-inputs", a.start_inputs,
+                  "q1,psi1,q2,psi2,q3,psi3 [m, rad]: where the search starts, and the reference of nearest "
+                  "(default: home)")
+      ->type_name("Q1,...,PSI3");
+  cmd->add_option("--solver", a.solver,
+                  "inverse backend (default " + default_inverse_backend() + "): " + choices(inverse_backend_names()))
+      ->type_name("NAME");
   cmd->add_option("--search", a.search,
                   "auto|local|global: global samples the whole redundancy at the pose and refines the best "
                   "(auto: global for the stiffness objectives)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->type_name("MODE");
+  add_time_limit_option(cmd, a.time_limit);
+  cmd->footer("Examples:\n"
+              "  ppcm inverse --pose 0.01,0.24,0.05\n"
+              "  ppcm inverse --pose 0.01,0.24,0.05 --solver newton --start-inputs -0.05,0,0,0,0.05,0\n"
+              "  ppcm inverse --pose 0,0.2,0 --objective max-stiffness --direction 1,0,0 --json\n"
+              "  ppcm inverse --pose 0,0.2,0 --objective target-stiffness\n"
+              "      --target-stiffness 4320,995,47.7,995,5930,-32.8,47.7,-32.8,7.37\n\n" +
+              cmd->get_footer());
 }
 
 int run_inverse(const Model& model, const CommonOptions& common, const InverseArgs& a, std::ostream& out) {
   const Pose pose = parse_vector("--pose", a.pose, 3);
   const Wrench load = a.load ? Wrench(parse_vector("--load", *a.load, 3)) : Wrench::Zero();
   InverseSolveOptions opt;
+  opt.deadline = solve_deadline(a.time_limit);
   if (a.start_inputs) {
     opt.start_inputs = Inputs(parse_vector("--start-inputs", *a.start_inputs, 6));
     check_inputs(model, *opt.start_inputs);
@@ -243,7 +302,7 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
   else if (a.search == "local") opt.search = InverseSearch::kLocal;
   else if (a.search == "global") opt.search = InverseSearch::kGlobal;
   else throw UsageError("--search takes auto, local or global (got '" + a.search + "')");
-  const InverseResult r = solve_inverse(model, pose, load, *objective, opt);
+  const InverseResult r = a.solve ? a.solve(pose, load, *objective, opt) : solve_inverse(model, pose, load, *objective, opt);
   auto j = inverse_json(model, load, *objective, r);
   if (a.target_stiffness) {
     j["target_symmetrized"] = asymmetry > 0;
@@ -270,11 +329,20 @@ int run_inverse(const Model& model, const CommonOptions& common, const InverseAr
 namespace ppcm::cli {
 
 void add_stiffness_range_options(CLI::App* cmd, StiffnessRangeArgs& a) {
-  cmd->add_option("--pose", a.pose, "x,y,phi [m, rad]")->required();
-  cmd->add_option("--load", a.load, "fx,fy,mz [N, N m]");
-  cmd->add_option("--direction", a.direction, "dx,dy,dphi: a fourth direction besides x, y and phi");
+  cmd->add_option("--pose", a.pose, "x,y,phi of the platform [m, m, rad]")->required()->type_name("X,Y,PHI");
+  cmd->add_option("--load", a.load, "fx,fy,mz on the platform origin, world frame [N, N, N m] (default 0,0,0)")
+      ->type_name("FX,FY,MZ");
+  cmd->add_option("--direction", a.direction,
+                  "dx,dy,dphi [m, m, rad], not zero: a fourth direction besides x, y and phi")
+      ->type_name("DX,DY,DPHI");
   cmd->add_flag("--samples", a.samples,
                 "also list every stable sampled equilibrium (inputs, limb order, bending, stiffness)");
+  add_time_limit_option(cmd, a.time_limit);
+  cmd->footer("The stiffness along a unit direction d is 1 / (d^T C d): N/m along x or y, N m/rad about phi.\n"
+              "Examples:\n"
+              "  ppcm stiffness-range --pose 0,0.2,0\n"
+              "  ppcm stiffness-range --pose 0,0.2,0 --direction 1,1,0 --samples --json\n\n" +
+              cmd->get_footer());
 }
 
 int run_stiffness_range(const Model& model, const CommonOptions& common, const StiffnessRangeArgs& a,
@@ -288,7 +356,9 @@ int run_stiffness_range(const Model& model, const CommonOptions& common, const S
     if (d.norm() == 0) throw UsageError("--direction must not be zero (got '" + *a.direction + "')");
     directions.push_back(d);
   }
-  const StiffnessRangeResult r = stiffness_range(model, pose, load, directions);
+  StiffnessRangeOptions opt;
+  opt.deadline = solve_deadline(a.time_limit);
+  const StiffnessRangeResult r = stiffness_range(model, pose, load, directions, opt);
   const auto j = stiffness_range_json(model, pose, load, r, a.samples);
   out << (common.json ? j.dump() + "\n" : stiffness_range_text(j));
   return r.report.converged() ? 0 : 1;

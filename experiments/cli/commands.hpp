@@ -2,12 +2,16 @@
 // exit status; they throw UsageError / ModelError / InputError for exit 2.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "ppcm/core/model.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
+#include "ppcm/solvers/solve_report.hpp"
 
 namespace CLI {
 class App;
@@ -30,10 +34,20 @@ struct StartArgs {
   std::optional<std::string> bending;
 };
 
+// Not flags: how `ppcm batch` (batch.hpp) solves a question in place of the
+// command's own solve (forward: given as `cold`; inverse: solve_inverse with
+// `options`), which it falls back on when its warm start does not hold.
+using ForwardSolveHook = std::function<ForwardResult(const Inputs& inputs, const Wrench& load, const Deadline& deadline,
+                                                      const std::function<ForwardResult()>& cold)>;
+using InverseSolveHook = std::function<InverseResult(const Pose& pose, const Wrench& load,
+                                                      const InverseObjective& objective, const InverseSolveOptions& options)>;
+
 struct ForwardArgs {
   std::string inputs;
   std::optional<std::string> load;
   StartArgs start;
+  std::optional<std::string> time_limit;
+  ForwardSolveHook solve;  // empty: the start options' solve
 };
 
 struct ModesArgs {
@@ -62,6 +76,8 @@ struct InverseArgs {
   std::optional<std::string> start_inputs;
   std::string solver;
   std::string search = "auto";
+  std::optional<std::string> time_limit;
+  InverseSolveHook solve;  // empty: solve_inverse
 };
 
 struct StiffnessRangeArgs {
@@ -69,10 +85,21 @@ struct StiffnessRangeArgs {
   std::optional<std::string> load;
   std::optional<std::string> direction;
   bool samples = false;
+  std::optional<std::string> time_limit;
 };
 
 // "a|b|c", for the choices in --help.
 std::string choices(const std::vector<std::string>& names);
+
+// --time-limit S, on every solving command: one help text, one parser.
+// parse_time_limit gives S [s] (0 without the option; UsageError unless S
+// is a number > 0). The solvers get the first 90 % of S from now
+// (solve_deadline), the rest is for the answer (the analysis of what was
+// found, the output); main's hard stop (answer_clock.hpp) is at S.
+void add_time_limit_option(CLI::App* cmd, std::optional<std::string>& time_limit);
+double parse_time_limit(const std::optional<std::string>& time_limit);
+Deadline solve_deadline(const std::optional<std::string>& time_limit);
+constexpr double kSolveShareOfTimeLimit = 0.9;
 
 // The model of --model (or the embedded default) with the overrides applied.
 Model load_model(const CommonOptions& common);

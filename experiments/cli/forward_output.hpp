@@ -1,5 +1,5 @@
 // How `ppcm forward` (and the equilibrium part of `ppcm inverse`) reports an
-// equilibrium: the JSON keys of INTERFACE.md and a text for people. A failed
+// equilibrium: the JSON keys of docs/cli.md and a text for people. A failed
 // solve carries status and message, and null where an answer would be.
 #pragma once
 

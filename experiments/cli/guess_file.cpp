@@ -72,7 +72,10 @@ Eigen::VectorXd read_guess_state(const std::string& path, const Model& model) {
       const auto& tip = points.back();
       const se2::Vec2 p(tip.at(0).get<double>(), tip.at(1).get<double>());
       const se2::Vec2 f(wrenches[j].at(0).get<double>(), wrenches[j].at(1).get<double>());
-      x.segment<3>(L.wrench(j)) << f, wrenches[j].at(2).get<double>() + se2::cross(p, f);
+      // Read before the comma initialiser: a throw inside one leaves it
+      // unfinished, and its destructor asserts.
+      const double m = wrenches[j].at(2).get<double>();
+      x.segment<3>(L.wrench(j)) << f, m + se2::cross(p, f);
     }
     for (int k = 0; k < 3; ++k) x(L.pose() + k) = (*eq)["pose"].at(k).get<double>();
     if (!x.allFinite()) throw UsageError(where + ": the state is not finite");

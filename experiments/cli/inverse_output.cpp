@@ -35,7 +35,7 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
     const GlobalSearchResult& g = *r.global;
     j["search"] = {{"strategy", "global"},
                    {"samples", g.sampling->samples.size()},
-                   {"samples_stiffness_positive", g.stable_samples},
+                   {"samples_stiffness_positive", g.positive_samples},
                    {"refined", g.refined},
                    {"polished", g.polished},
                    {"sampling_reused", g.sampling->reused},

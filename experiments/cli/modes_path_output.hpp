@@ -1,4 +1,4 @@
-// How `ppcm modes` and `ppcm path` report (INTERFACE.md): JSON, and a text
+// How `ppcm modes` and `ppcm path` report (docs/cli.md): JSON, and a text
 // for people.
 #pragma once
 

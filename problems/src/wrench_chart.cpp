@@ -134,8 +134,7 @@ bool WrenchChart::shoot(const ChartWrenches& z, bool with_jacobian, ChartPoint* 
   return point->offsets.allFinite() && point->inputs.allFinite();
 }
 
-bool WrenchChart::compliance(const ChartWrenches& z, const ChartPoint& point, Eigen::Matrix3d* C) const {
-  (void)z;  // the point holds everything; z names the point it was shot at
+bool WrenchChart::compliance(const ChartPoint& point, Eigen::Matrix3d* C) const {
   // dF_e / d pose and dF_e / d load for F_e = (fx, fy, x fy - y fx + mz).
   Eigen::Matrix3d Fe_pose = Eigen::Matrix3d::Zero(), Fe_load = Eigen::Matrix3d::Identity();
   Fe_pose(2, 0) = load_(1);

@@ -137,7 +137,7 @@ class CeresForwardBackend final : public ForwardBackend {
         },
         [tolerance](const ceres::IterationSummary&, double residual_inf) { return residual_inf <= tolerance; },
         &rep.history);
-    ceres::Solver::Options o = ceres_detail::levenberg_marquardt_options(options_.max_iterations);
+    ceres::Solver::Options o = ceres_detail::levenberg_marquardt_options(options_.max_iterations, options_.deadline);
     o.callbacks.push_back(&criterion);
     std::string invalid;
     if (!o.IsValid(&invalid)) return finish(SolveStatus::kInvalidOptions, "ceres refused its options: " + invalid);

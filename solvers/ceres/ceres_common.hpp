@@ -88,8 +88,9 @@ inline std::vector<double*> block_pointers(const BlockSlices& b, Eigen::VectorXd
 
 // Levenberg-Marquardt with dense QR, silent, on one thread, the state
 // updated every iteration (for the callbacks).
-inline ceres::Solver::Options levenberg_marquardt_options(int max_iterations) {
+inline ceres::Solver::Options levenberg_marquardt_options(int max_iterations, const Deadline& deadline) {
   ceres::Solver::Options o;
+  if (!deadline.none()) o.max_solver_time_in_seconds = deadline.remaining_s();
   // Dense QR: the Jacobian is dense (eq. 8) and Debian's Ceres would pick a
   // sparse solver by default.
   o.linear_solver_type = ceres::DENSE_QR;
@@ -98,7 +99,7 @@ inline ceres::Solver::Options levenberg_marquardt_options(int max_iterations) {
   o.max_num_iterations = max_iterations;
   // Start nearly undamped (mu = 1/radius on the Jacobi-scaled columns): the
   // default radius 1e4 damps the ill-conditioned directions (axial forces
-  // near straight strips, MODEL.md §7; the stiff axial joints) so much that
+  // near straight strips, docs/model.md §14; the stiff axial joints) so much that
   // convergence turns linear, e.g. 48 instead of 12 iterations from the arc
   // guess at n = 20, and continuation from the straight configuration stalls.
   // The first step is then Newton's; rejected steps shrink the radius fast.

@@ -142,7 +142,7 @@ SolveReport CeresInverseBackend::run(const InverseEquilibrium& problem, const In
   std::string ceres_message;
   auto run = [&](int budget, ceres_detail::ResidualHistory::StopTest stop) {
     ceres_detail::ResidualHistory criterion(*y, residual_inf, std::move(stop), &rep.history, iterations);
-    ceres::Solver::Options o = ceres_detail::levenberg_marquardt_options(budget);
+    ceres::Solver::Options o = ceres_detail::levenberg_marquardt_options(budget, options_.deadline);
     o.callbacks.push_back(&criterion);
     ceres::Solver::Summary summary;
     ceres::Solve(o, &ls, &summary);

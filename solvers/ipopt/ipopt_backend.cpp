@@ -28,8 +28,9 @@ using Ipopt::Number;
 class EnergyTnlp final : public Ipopt::TNLP {
  public:
   EnergyTnlp(const EnergyEquilibrium& problem, const Eigen::VectorXd& x0, const Multipliers& lambda0,
-             int max_iterations)
+             int max_iterations, const Deadline& deadline)
       : problem_(problem),
+        deadline_(deadline),
         layout_(problem.layout()),
         data_(problem.make_data()),
         x0_(x0),
@@ -177,7 +178,7 @@ class EnergyTnlp final : public Ipopt::TNLP {
       rec.step_fraction = alpha_pr;
       history_.push_back(rec);
     }
-    return true;
+    return !deadline_.passed();  // false: User_Requested_Stop (wall clock; Ipopt's max_cpu_time is CPU time)
   }
 
  private:
@@ -204,13 +205,14 @@ class EnergyTnlp final : public Ipopt::TNLP {
   Eigen::VectorXd gradient_;
   Eigen::MatrixXd limb_hessian_;
   std::vector<IterationRecord> history_;
+  Deadline deadline_;
   bool has_solution_ = false;
   Eigen::VectorXd solution_;
   Multipliers solution_lambda_ = Multipliers::Zero();
 };
 
 // Where the closure Jacobian A counts as singular: singular values below
-// this fraction of the largest. Parallel straight strips (MODEL.md §7) give
+// this fraction of the largest. Parallel straight strips (docs/model.md §14) give
 // 1e-9 and below; the bent configurations of the tests, 1e-2.
 constexpr double kSingularClosure = 1e-6;
 // The second run starts at an equilibrium and only straightens what the
@@ -251,7 +253,7 @@ class IpoptBackend final : public ForwardBackend {
   std::string name() const override { return "ipopt"; }
 
   // Two runs where the closure is singular at the answer. Near parallel
-  // straight strips the multipliers are not determined (MODEL.md §7), and
+  // straight strips the multipliers are not determined (docs/model.md §14), and
   // Ipopt's exact KKT steps, unregularised because its inertia test does not
   // see the near-singularity, move them far along the self-stress
   // direction: the answer is an equilibrium of the model, but with an
@@ -340,7 +342,7 @@ class IpoptBackend final : public ForwardBackend {
     o.SetStringValue("perturb_always_cd", delta_c > 0 ? "yes" : "no");
     if (delta_c > 0) o.SetNumericValue("jacobian_regularization_value", delta_c);
     Run run;
-    run.tnlp = new EnergyTnlp(energy, x0, lambda0, max_iterations);
+    run.tnlp = new EnergyTnlp(energy, x0, lambda0, max_iterations, options_.deadline);
     run.status = ipopt_detail::optimize_serialised(*app_, Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(run.tnlp)));
     const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
     const int done = rep->iterations;

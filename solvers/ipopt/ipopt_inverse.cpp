@@ -35,8 +35,9 @@ Eigen::VectorXd unknown_magnitudes(const InverseProgram& program) {
 
 class InverseTnlp final : public Ipopt::TNLP {
  public:
-  InverseTnlp(InverseProgram& p, const Eigen::VectorXd& y0, const Eigen::VectorXd& unknown, double f_scale, bool stop)
-      : p_(p), y0_(y0), unknown_(unknown), f_scale_(f_scale), stop_when_feasible_(stop) {}
+  InverseTnlp(InverseProgram& p, const Eigen::VectorXd& y0, const Eigen::VectorXd& unknown, double f_scale, bool stop,
+              const Deadline& deadline)
+      : p_(p), y0_(y0), unknown_(unknown), f_scale_(f_scale), stop_when_feasible_(stop), deadline_(deadline) {}
   Eigen::VectorXd solution;  // Ipopt's final point, if it returned one
   std::vector<IterationRecord> history;
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h, IndexStyleEnum& style) override {
@@ -92,7 +93,9 @@ class InverseTnlp final : public Ipopt::TNLP {
       const bool regular = mode == Ipopt::RegularMode && cq;
       rec.residual_inf = regular ? cq->unscaled_curr_nlp_constraint_violation(Ipopt::NORM_MAX) : inf_pr;
     }
-    return !(stop_when_feasible_ && p_.has_best());  // false: User_Requested_Stop
+    // false: User_Requested_Stop (the deadline on the wall clock; Ipopt's
+    // max_cpu_time counts CPU time).
+    return !(stop_when_feasible_ && p_.has_best()) && !deadline_.passed();
   }
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*, const Number*, Index,
                          const Number*, const Number*, Number, const Ipopt::IpoptData*,
@@ -106,6 +109,7 @@ class InverseTnlp final : public Ipopt::TNLP {
   const Eigen::VectorXd y0_, unknown_;
   const double f_scale_;
   const bool stop_when_feasible_;
+  const Deadline deadline_;
   Eigen::VectorXd y_, v_;  // the callback's point; a value handed over
   Eigen::MatrixXd J_;
 };
@@ -154,7 +158,8 @@ class IpoptInverse final : public InverseBackend {
     // f over the start gradient's max-norm in Ipopt's units: a relative tol (the objectives span 1e-6..1).
     const double g0 = g.cwiseProduct(unknown).lpNorm<Eigen::Infinity>();
     Ipopt::SmartPtr<InverseTnlp> tnlp =
-        new InverseTnlp(program, *y, unknown, g0 > 1e-12 ? 1 / g0 : 1.0, options_.stop_when_feasible);
+        new InverseTnlp(program, *y, unknown, g0 > 1e-12 ? 1 / g0 : 1.0, options_.stop_when_feasible,
+                        options_.deadline);
     app_->Options()->SetIntegerValue("max_iter", options_.max_iterations);
     const Ipopt::ApplicationReturnStatus status = ipopt_detail::optimize_serialised(*app_, GetRawPtr(tnlp));
     const int iterations = guard.report().iterations = ipopt_detail::iteration_count(*app_, tnlp->history.size());

@@ -45,7 +45,8 @@ struct Manifold {
 
 }  // namespace
 
-EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations) {
+EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations,
+                                    const Deadline& deadline) {
   EnergyDescentOutcome out;
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
   Manifold manifold{energy, energy.make_data(), {}, {}};
@@ -60,7 +61,7 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   Multipliers lambda = Multipliers::Zero();
   double V = energy.energy(z), radius = 0.1;
   bool at_saddle_tried = false;
-  for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
+  for (out.iterations = 0; out.iterations < max_iterations && !deadline.passed(); ++out.iterations) {
     // Multipliers, reduced gradient and Hessian at z (on the manifold).
     energy.evaluate_constraints(z, nullptr, manifold.data);
     energy.constraint_jacobian(manifold.data, &manifold.A);

@@ -1,4 +1,4 @@
-// The energy globalisation of the Newton backends (MODEL.md §5, §6): a
+// The energy globalisation of the Newton backends (docs/model.md §6, §7): a
 // stable equilibrium is a strict local minimum of the potential energy V on
 // the closure manifold, so where Newton on r stalls (|r|^2 has local minima
 // that are no equilibria) or ends at a saddle, V is minimised directly:
@@ -25,6 +25,7 @@
 #include <Eigen/Core>
 
 #include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/solvers/solve_report.hpp"
 
 namespace ppcm {
 
@@ -38,6 +39,8 @@ struct EnergyDescentOutcome {
 // From the forward state *x (its joints and pose; the wrenches are
 // recomputed); leaves in *x the end point in the forward layout, with the
 // least-squares tip wrenches.
-EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations);
+// It stops early, where it got to, once `deadline` has passed.
+EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations,
+                                    const Deadline& deadline = {});
 
 }  // namespace ppcm

@@ -138,6 +138,7 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
   // projected gradient of `nearest` is zero (first-order optimality).
   const double step_tolerance = 1e-10;
   for (int it = 1; it <= options_.max_iterations; ++it) {
+    if (options_.deadline.passed()) return finish(SolveStatus::kTimeLimit, "the time limit ran out");
     if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference, W, *y, r, &dy))
       return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
     const double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();

@@ -16,6 +16,7 @@ NewtonOptions newton_options_from(const ForwardBackendOptions& options) {
   NewtonOptions o;
   o.max_iterations = options.max_iterations;
   o.residual_tolerance = options.residual_tolerance;
+  o.deadline = options.deadline;
   return o;
 }
 
@@ -51,7 +52,8 @@ class NewtonBackend final : public ForwardBackend {
     };
     rep = solve_once();
     // Deflated solves look for every root, stable or not.
-    if (seek_stable_ && deflation.roots.empty()) rep = seek_stable(problem, x0, std::move(rep), x, solve_once);
+    // Not after the deadline: the stability analysis alone is O(n^3).
+    if (seek_stable_ && deflation.roots.empty() && !options_.deadline.passed()) rep = seek_stable(problem, x0, std::move(rep), x, solve_once);
     rep.solver = name_;
     return rep;
   }
@@ -73,7 +75,7 @@ class NewtonBackend final : public ForwardBackend {
     }
     const Eigen::VectorXd saddle = *x;
     const SolveReport first = rep;
-    const EnergyDescentOutcome descent = energy_descent(problem, x, kDescentIterations);
+    const EnergyDescentOutcome descent = energy_descent(problem, x, kDescentIterations, options_.deadline);
     os << "; " << descent.message;
     SolveReport again = solve_once();
     again.iterations += first.iterations + descent.iterations;

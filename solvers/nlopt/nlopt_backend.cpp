@@ -1,5 +1,6 @@
 #include "ppcm/solvers/nlopt/nlopt_backends.hpp"
 
+#include <algorithm>
 #include <nlopt.h>
 
 #include <chrono>
@@ -141,7 +142,7 @@ class NloptEnergyProblem {
 
   // The tip wrenches at x_: A^T lambda = grad V in the least-squares sense,
   // by a complete orthogonal decomposition (minimum norm where A is
-  // rank-deficient, e.g. straight parallel strips, MODEL.md §7); what is
+  // rank-deficient, e.g. straight parallel strips, docs/model.md §14); what is
   // left of that equation is the joint and platform rows of the forward
   // residual, the closure c its closure rows. Records the evaluation, keeps
   // the best point, stops NLopt at the criterion or the budget.
@@ -243,6 +244,8 @@ class NloptBackend final : public ForwardBackend {
                                              &p, closure_tol.data());
     if (setup > 0) setup = nlopt_set_xtol_abs(opt.get(), step_tol.data());
     if (setup > 0) setup = nlopt_set_maxeval(opt.get(), max_evaluations);
+    if (setup > 0 && !options_.deadline.none())
+      setup = nlopt_set_maxtime(opt.get(), std::max(1e-3, options_.deadline.remaining_s()));
     if (setup > 0 && !slsqp) {
       // The subproblems min V + rho/2 |c + lambda/rho|^2 grow stiff as rho
       // grows; L-BFGS stalls on them (|r| 1e-8..1e-5 in 5000 evaluations),

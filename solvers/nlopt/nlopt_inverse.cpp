@@ -1,6 +1,7 @@
 // `nlopt` for the redundant inverse problem (see nlopt_backends.hpp): the
 // shared InverseProgram handed to NLOPT_LD_SLSQP in z = y ./ variable_scale,
 // its end judged by finish_inverse_solve.
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -139,6 +140,7 @@ class NloptInverse final : public InverseBackend {
     for (bool restart = true; restart;) {
       ++runs;
       nlopt_set_maxeval(opt, options_.max_iterations - cb.evaluations);
+      if (!options_.deadline.none()) nlopt_set_maxtime(opt, std::max(1e-3, options_.deadline.remaining_s()));
       double f_min = 0.0;
       result = nlopt_optimize(opt, z.data(), &f_min);
       project_onto_constraints(program, lower_z, upper_z, &z);

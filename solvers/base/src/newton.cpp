@@ -35,6 +35,11 @@ SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::
       os << "converged in " << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
       return finish(SolveStatus::kConverged, os.str());
     }
+    if (opt.deadline.passed()) {
+      std::ostringstream os;
+      os << "after " << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
+      return finish(SolveStatus::kTimeLimit, os.str());
+    }
     if (it > opt.max_iterations) {
       std::ostringstream os;
       os << "no convergence in " << opt.max_iterations << " iterations, |r|_inf = " << rep.residual_inf;

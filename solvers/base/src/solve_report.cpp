@@ -1,5 +1,7 @@
 #include "ppcm/solvers/solve_report.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 namespace ppcm {
@@ -13,8 +15,21 @@ const char* to_string(SolveStatus s) {
     case SolveStatus::kInfeasible: return "infeasible";
     case SolveStatus::kInvalidOptions: return "invalid_options";
     case SolveStatus::kUnstable: return "unstable";
+    case SolveStatus::kTimeLimit: return "time_limit";
   }
   return "unknown";
+}
+
+Deadline Deadline::in(double seconds) {
+  Deadline d;
+  if (seconds > 0 && std::isfinite(seconds))
+    d.at = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  return d;
+}
+
+double Deadline::remaining_s() const {
+  if (none()) return HUGE_VAL;
+  return std::max(0.0, std::chrono::duration<double>(at - Clock::now()).count());
 }
 
 bool SolveGuard::open_start(const Eigen::VectorXd& start, Eigen::Index expected_size) {
@@ -36,6 +51,10 @@ double SolveGuard::elapsed_s() const {
 }
 
 SolveReport SolveGuard::finish(SolveStatus status, std::string message) {
+  if (status != SolveStatus::kConverged && status != SolveStatus::kInvalidOptions && deadline_.passed()) {
+    status = SolveStatus::kTimeLimit;
+    message = "the time limit ran out (" + message + ")";
+  }
   report_.status = status;
   report_.message = std::move(message);
   report_.time_s = elapsed_s();

@@ -1,26 +1,19 @@
 #include "chart_refinement.hpp"
 
 #include <cmath>
-
 #include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
+#include "ppcm/core/configuration.hpp"
+
 namespace ppcm::drive_detail {
 
-bool within_input_limits(const Model& m, const Inputs& u) {
-  for (int j = 0; j < 3; ++j)
-    if (u(2 * j) < m.prismatic_limits.min || u(2 * j) > m.prismatic_limits.max ||
-        u(2 * j + 1) < m.revolute_limits.min || u(2 * j + 1) > m.revolute_limits.max)
-      return false;
-  return true;
-}
-
 bool value_at(const InverseEquilibrium& problem, const InverseObjective& objective, const WrenchChart& chart,
-              const ChartWrenches& z, const ChartPoint& point, const Eigen::VectorXd& y, double* f) {
+              const ChartPoint& point, const Eigen::VectorXd& y, double* f) {
   Eigen::Matrix3d C;
-  if (objective.uses_stiffness() && chart.compliance(z, point, &C)) return objective.value_at_compliance(C, f);
+  if (objective.uses_stiffness() && chart.compliance(point, &C)) return objective.value_at_compliance(C, f);
   return objective.evaluate(problem, y, f, nullptr) && std::isfinite(*f);
 }
 
@@ -84,7 +77,7 @@ double refine_in_chart(const InverseEquilibrium& problem, const InverseObjective
       ChartWrenches zt = *z + scale.cwiseProduct(T * a);
       // Trials stay within the input limits (a boundary optimum is left to
       // the backend's polish, which has the bounds).
-      if (!walker.project(&zt) || !within_input_limits(problem.model(), walker.point().inputs)) {
+      if (!walker.project(&zt) || !inputs_within_limits(problem.model(), walker.point().inputs)) {
         mu *= 4;
         continue;
       }
@@ -92,7 +85,7 @@ double refine_in_chart(const InverseEquilibrium& problem, const InverseObjective
       // is the objective's value).
       const Eigen::VectorXd yt = chart.inverse_unknowns(zt, walker.point());
       double f_trial;
-      if (value_at(problem, objective, chart, zt, walker.point(), yt, &f_trial) && f_trial < f) {
+      if (value_at(problem, objective, chart, walker.point(), yt, &f_trial) && f_trial < f) {
         *z = zt;
         y = yt;
         accepted = true;

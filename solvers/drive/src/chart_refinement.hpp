@@ -9,12 +9,10 @@
 
 namespace ppcm::drive_detail {
 
-bool within_input_limits(const Model& m, const Inputs& u);
-
 // The objective at a point of the chart: from the chart's compliance where
 // the objective is a function of it, else from the inverse unknowns y.
 bool value_at(const InverseEquilibrium& problem, const InverseObjective& objective, const WrenchChart& chart,
-              const ChartWrenches& z, const ChartPoint& point, const Eigen::VectorXd& y, double* f);
+              const ChartPoint& point, const Eigen::VectorXd& y, double* f);
 
 // Levenberg-Marquardt on the objective's least-squares form 1/2 |r|^2 over
 // the solution set, in coordinates of its tangent space (scaled wrenches),

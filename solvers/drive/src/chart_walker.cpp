@@ -5,6 +5,8 @@
 #include <Eigen/LU>
 #include <Eigen/QR>
 
+#include "ppcm/core/configuration.hpp"
+
 namespace ppcm::drive_detail {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
@@ -69,11 +71,7 @@ Eigen::Matrix<double, 6, 3> ChartWalker::input_directions() const {
 bool ChartWalker::move_inputs(ChartWrenches* z, const Eigen::Matrix<double, 6, 1>& du, double tolerance,
                               int max_steps) {
   const ChartWrenches& s = chart_.wrench_scale();
-  const auto metric = [&](const Inputs& u) {
-    Eigen::Matrix<double, 6, 1> m = u;
-    for (int j = 0; j < 3; ++j) m(2 * j) /= length_;
-    return m;
-  };
+  const auto metric = [&](const Inputs& u) { return scaled_inputs(u, length_); };
   if (!project(z)) return false;
   const Eigen::Matrix<double, 6, 1> target = metric(point_.inputs) + du;
   for (int step = 0; step < max_steps; ++step) {

@@ -35,7 +35,7 @@ PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilib
       path.set_load((leg + lt) / legs * target.load());
       // Predictor: the secant through the last two solutions; for the very
       // first step, beam-theory strip shapes at the start pose (the straight
-      // state is singular, MODEL.md §7, and a poor start for any bent target).
+      // state is singular, docs/model.md §14, and a poor start for any bent target).
       Eigen::VectorXd xt = x;
       if (x_prev.size()) {
         xt += (lt - lam) / (lam - lam_prev) * (x - x_prev);
@@ -46,6 +46,12 @@ PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilib
       SolveReport rep = backend.solve(path, &xt);
       ++out.steps;
       out.iterations += rep.iterations;
+      if (rep.status == SolveStatus::kTimeLimit) {  // no step size helps
+        out.report = rep;
+        out.report.message = "the time limit ran out on the continuation from the straight configuration";
+        out.state = x;
+        return out;
+      }
       if (rep.converged()) {
         x_prev = x;
         lam_prev = lam;

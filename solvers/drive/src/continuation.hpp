@@ -31,7 +31,7 @@ struct PathOutcome {
 // Along the piecewise-linear input path start -> waypoints -> target's
 // inputs, the load growing in proportion along the whole path. The first
 // step starts from beam-theory shapes with a small bow of signs `bow` (the
-// straight state is singular, MODEL.md §7); then secant predictors, the
+// straight state is singular, docs/model.md §14); then secant predictors, the
 // step grown by 1.5 after a success and halved after a failure.
 PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilibrium& target,
                                    const StraightConfiguration& start, const std::vector<Inputs>& waypoints,

@@ -87,6 +87,7 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
   // backends then descend the energy from stalls and saddles).
   ForwardBackendOptions backend_options = opt.backend ? *opt.backend : forward_backend(opt.solver).defaults;
   backend_options.seek_stable = false;
+  if (!opt.deadline.none()) backend_options.deadline = opt.deadline;
   std::unique_ptr<ForwardBackend> backend = make_forward_backend(opt.solver, backend_options);
   backend_options.seek_stable = opt.require_stable;
   std::unique_ptr<ForwardBackend> seeking = make_forward_backend(opt.solver, backend_options);
@@ -96,6 +97,14 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
   result.inputs = inputs;
   result.load = load;
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  // Inputs no configuration can reach are refused before any set-up.
+  if (std::string out_of_reach; !inputs_within_reach(model, inputs, &out_of_reach)) {
+    result.report.status = SolveStatus::kInfeasible;
+    result.report.solver = backend->name();
+    result.report.message = out_of_reach;
+    result.report.time_s = elapsed();
+    return result;
+  }
   auto accept = [&](ForwardResult& r) {
     const int steps = r.continuation_steps;
     r = equilibrium_result(problem, r.state, r.report, opt.require_stable);
@@ -123,6 +132,7 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     double best_distance = HUGE_VAL;
     int iterations = 0;
     for (const auto& bow : kBowPatterns) {
+      if (best && opt.deadline.passed()) break;
       ForwardResult r;
       r.state = clamped_start(problem, *opt.guess_pose, bow, *newton);
       r.report = seeking->solve(problem, &r.state);
@@ -163,6 +173,7 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
   int total_steps = 0, total_iterations = 0;
   for (const auto& waypoints : paths) {
     for (const auto& bow : kBowPatterns) {
+      if (opt.deadline.passed() && (unstable || stalled)) break;
       drive_detail::PathOutcome path = drive_detail::continue_from_straight(*backend, problem, start, waypoints, bow, steps);
       total_steps += path.steps;
       total_iterations += path.report.iterations;
@@ -183,9 +194,9 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
       }
       if (!unstable) unstable = r;
     }
-    if (found) break;
+    if (found || opt.deadline.passed()) break;
   }
-  if (!found && opt.require_stable) {
+  if (!found && opt.require_stable && !opt.deadline.passed()) {
     // Every path stalled (at a fold: the platform would snap there) or ended
     // at an unstable equilibrium: ask for a stable one at the inputs, from
     // where the paths got to; the Newton backends then descend the energy.
@@ -203,6 +214,12 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     }
   }
   if (!found) result = unstable ? *unstable : *stalled;
+  if (!found && opt.deadline.passed()) {
+    // Whatever the paths reached: the time limit is why there is no answer.
+    result.shape.reset();
+    result.report.status = SolveStatus::kTimeLimit;
+    result.report.message = "the time limit ran out before a stable equilibrium was found (" + result.report.message + ")";
+  }
   result.continuation_steps = total_steps;
   result.report.iterations = total_iterations;
   result.report.solver = backend->name();

@@ -10,6 +10,7 @@
 
 #include "chart_refinement.hpp"
 #include "chart_walker.hpp"
+#include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/wrench_chart.hpp"
 
@@ -21,16 +22,6 @@ using Clock = std::chrono::steady_clock;
 using drive_detail::ChartWalker;
 using drive_detail::refine_in_chart;
 using drive_detail::value_at;
-
-// The input metric of `nearest`: q in strip lengths, psi in rad.
-double input_distance(const Inputs& a, const Inputs& b, double length) {
-  double d = 0.0;
-  for (int j = 0; j < 3; ++j) {
-    d = std::max(d, std::abs(a(2 * j) - b(2 * j)) / length);
-    d = std::max(d, std::abs(a(2 * j + 1) - b(2 * j + 1)));
-  }
-  return d;
-}
 
 }  // namespace
 
@@ -55,9 +46,15 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   const double length = manipulator->characteristic_length;
   GlobalSearchResult out;
   out.sampling = options.use_cache
-                     ? cached_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known)
-                     : std::make_shared<const RedundancySampling>(
-                           sample_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known));
+                     ? cached_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known,
+                                         options.deadline)
+                     : std::make_shared<const RedundancySampling>(sample_redundancy(
+                           manipulator, problem.pose(), problem.load(), options.sampling, known, options.deadline));
+  const auto out_of_time = [&] {
+    if (!options.deadline.passed()) return false;
+    out.time_limit_reached = true;
+    return true;
+  };
   const WrenchChart chart(manipulator, problem.pose(), problem.load());
   ChartWalker walker(chart);
 
@@ -69,7 +66,7 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   std::vector<Ranked> ranked;
   for (int i = 0; i < int(out.sampling->samples.size()); ++i) {
     const RedundancySample& s = out.sampling->samples[i];
-    out.stable_samples += s.stiffness.has_value();
+    out.positive_samples += s.stiffness.has_value();
     double f;
     const bool ok = objective.uses_stiffness() ? s.stiffness && objective.rank_at_compliance(s.compliance, &f)
                                                : objective.evaluate(problem, s.y, &f, nullptr);
@@ -111,11 +108,12 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   std::vector<std::pair<double, Eigen::VectorXd>> polish_from;  // refined stable points by value
   std::vector<Inputs> chosen;
   for (const Ranked& r : ranked) {
-    if (out.met || int(chosen.size()) >= options.candidates) break;
+    if (out.met || int(chosen.size()) >= options.candidates || out_of_time()) break;
     const RedundancySample& s = out.sampling->samples[r.index];
     const Inputs u0 = s.y.head<6>();
     bool near = false;
-    for (const Inputs& c : chosen) near |= input_distance(c, u0, length) < options.distinct;
+    for (const Inputs& c : chosen)
+      near |= scaled_inputs(c - u0, length).lpNorm<Eigen::Infinity>() < options.distinct;
     if (near) continue;
     const EquilibriumAnalysis a0 = analyze_inverse_point(problem, s.y);
     if (!a0.stable) continue;
@@ -132,7 +130,7 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
     refine_in_chart(problem, objective, walker, options.refine_iterations, &z, &stationary);
     const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
     double f;
-    if (!value_at(problem, objective, chart, z, walker.point(), y, &f)) continue;
+    if (!value_at(problem, objective, chart, walker.point(), y, &f)) continue;
     if (out.found && !(f < out.value)) continue;
     const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
     if (a.stable) {
@@ -146,7 +144,9 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   // the request is not met.
   std::sort(polish_from.begin(), polish_from.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(options.polish); ++i) {
+  for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(options.polish) &&
+                     !out_of_time();
+       ++i) {
     Eigen::VectorXd y = polish_from[i].second;
     const SolveReport rep = local->solve(problem, objective, &y);
     out.polished = true;
@@ -160,6 +160,8 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
     consider(y, f, a, false);
     out.polished_best = true;
   }
+  if (!out.sampling->complete || (out.polished && out.local.status == SolveStatus::kTimeLimit))
+    out.time_limit_reached = true;
   out.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
   return out;
 }

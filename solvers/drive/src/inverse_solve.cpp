@@ -38,6 +38,7 @@ SolveReport track_pose(const std::shared_ptr<const Manipulator>& manipulator, co
     Eigen::VectorXd yt = *y;
     rep = newton.solve(problem, stay, &yt);
     ++*steps;
+    if (rep.status == SolveStatus::kTimeLimit) return rep;
     if (rep.converged()) {
       *y = yt;
       s = st;
@@ -73,33 +74,23 @@ bool within_limits(const Model& m, const Inputs& u, std::string* why) {
 
 }  // namespace
 
-bool pose_within_reach(const Model& m, const Pose& pose, std::string* why) {
-  for (int j = 0; j < kNumLimbs; ++j) {
-    const se2::Vec2 clamp = clamp_frame(m, j, pose).t;
-    const Rail& rail = m.rails[j];
-    const double along = std::clamp((clamp - rail.origin).dot(rail.direction), m.prismatic_limits.min,
-                                    m.prismatic_limits.max);
-    const double distance = (clamp - rail.origin - along * rail.direction).norm();
-    const double length = m.strips[j].length;
-    if (distance > length * (1 + 1e-3)) {
-      std::ostringstream os;
-      os << "the pose is out of reach: the clamp of strip " << j + 1 << " is " << distance
-         << " m from the nearest base position its rail allows, farther than the strip length " << length << " m";
-      *why = os.str();
-      return false;
-    }
-  }
-  return true;
+ForwardResult round_trip(const InverseEquilibrium& problem, const Eigen::VectorXd& y, ForwardBackend& backend,
+                         bool require_stable) {
+  const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
+  Eigen::VectorXd x = problem.forward_state_of(y);
+  return equilibrium_result(forward, x, backend.solve(forward, &x), require_stable);
 }
-
 
 InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& load,
                             const InverseObjective& objective, const InverseSolveOptions& opt) {
   const auto t0 = Clock::now();
-  // Ipopt by default: the most robust here (loaded poses, every objective).
+  // Ipopt by default where it is built: the most robust here (loaded poses,
+  // every objective).
   // `newton` is the fast one for tracking a path with `nearest`.
-  const std::string solver = !opt.solver.empty() ? opt.solver : "ipopt";
-  auto backend = make_inverse_backend(solver, opt.backend);
+  const std::string solver = !opt.solver.empty() ? opt.solver : default_inverse_backend();
+  InverseBackendOptions backend_options = opt.backend;
+  if (!opt.deadline.none()) backend_options.deadline = opt.deadline;
+  auto backend = make_inverse_backend(solver, backend_options);
   if (!backend->supports(objective))
     throw std::invalid_argument("solver '" + solver + "' does not support the objective '" + objective.name() + "'");
 
@@ -119,7 +110,7 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
 
   // 1-2. A feasible point at the asked pose: track the pose from the
   // equilibrium at the start inputs. The straight start is singular
-  // (MODEL.md §7) and symmetric: when tracking cannot leave it, retry from
+  // (docs/model.md §14) and symmetric: when tracking cannot leave it, retry from
   // start inputs nudged off the symmetry (2 mm, 0.02 rad), then restore the
   // equilibrium directly from beam-theory strip shapes at the asked pose.
   const Inputs u_start = opt.start_inputs ? *opt.start_inputs : straight_configuration(model).inputs;
@@ -127,27 +118,35 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   const std::shared_ptr<const Manipulator> manipulator = make_manipulator(model);
   InverseEquilibrium problem(manipulator, pose, load);
   // The Gauss-Newton `newton` backends that find a feasible start, made once.
-  InverseBackendOptions feasible_only = opt.backend;
+  InverseBackendOptions feasible_only = backend_options;
   feasible_only.stop_when_feasible = true;
   const std::unique_ptr<InverseBackend> restore = make_inverse_backend("newton", feasible_only);
   const std::unique_ptr<ForwardBackend> forward_newton = make_forward_backend("newton");
   const ForwardLayout FL{model.passive_joints_per_limb()};
   Eigen::VectorXd y;
   SolveReport rep;
-  // The round trip at y: a forward solve at the inputs found, from the
-  // inverse state, analysed (its stability decides on the search below).
-  const auto round_trip = [&] {
-    const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
-    Eigen::VectorXd x = problem.forward_state_of(y);
-    return equilibrium_result(forward, x, forward_newton->solve(forward, &x), /*require_stable=*/false);
-  };
+  // The round trip at y, analysed (its stability decides on the search
+  // below, so it is not required here).
+  const auto round_trip_y = [&] { return round_trip(problem, y, *forward_newton, /*require_stable=*/false); };
 
   // Globally: the best stable point of the sampled redundancy, polished.
   const bool global = opt.search == InverseSearch::kGlobal ||
                       (opt.search == InverseSearch::kAuto && objective.uses_stiffness());
   if (global) {
-    out.global = search_globally(problem, objective, backend.get(), opt.global);
+    GlobalSearchOptions global_options = opt.global;
+    global_options.deadline = opt.deadline;
+    out.global = search_globally(problem, objective, backend.get(), global_options);
     const GlobalSearchResult& g = *out.global;
+    if (g.found && g.time_limit_reached && !g.met) {
+      out.has_point = true;
+      out.y = g.y;
+      out.inputs = g.y.head<6>();
+      out.objective_value = g.value;
+      std::ostringstream os;
+      os << "the time limit ran out during the global search; the best stable point of "
+         << g.sampling->samples.size() << " sampled equilibria (" << g.refined << " refined) is returned";
+      return finish(SolveStatus::kTimeLimit, os.str());
+    }
     if (g.found) {
       y = g.y;
       std::ostringstream os;
@@ -178,7 +177,9 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
            << (g.polished ? " (" + g.local.message + ")" : "");
       }
       rep.message = os.str();
-      out.equilibrium = round_trip();
+      out.equilibrium = round_trip_y();
+    } else if (g.time_limit_reached) {
+      return finish(SolveStatus::kTimeLimit, "the time limit ran out during the global search, before a stable point was found");
     } else if (opt.search == InverseSearch::kGlobal) {
       out.has_point = false;
       return finish(SolveStatus::kInfeasible, "the global search found no stable equilibrium within the limits at this pose (" +
@@ -191,7 +192,10 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   bool feasible = !local;
   for (const Inputs& u0 : {Inputs(u_start), Inputs(u_start + nudge), Inputs(u_start - nudge)}) {
     if (feasible) break;
-    const ForwardResult start = solve_forward(manipulator, u0, load, {});
+    if (opt.deadline.passed()) return finish(SolveStatus::kTimeLimit, "the time limit ran out before a feasible point at the pose was found");
+    ForwardSolveOptions forward_options;
+    forward_options.deadline = opt.deadline;
+    const ForwardResult start = solve_forward(manipulator, u0, load, forward_options);
     if (!start.report.converged()) {
       why_not = "no stable equilibrium at the start inputs: " + start.report.message;
       continue;
@@ -205,12 +209,13 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   if (!feasible) {
     // The equilibrium restored directly at the asked pose, from beam-theory
     // shapes bowed each way: a lowered pose compresses the strips, which
-    // must buckle to one side (the straight shapes are singular, MODEL.md
-    // §7). A stable point first.
+    // must buckle to one side (the straight shapes are singular,
+    // docs/model.md §14). A stable point first.
     const NearestObjective stay(u_start, manipulator->characteristic_length);
     const ForwardEquilibrium at_start = problem.forward_at(u_start);
     std::optional<Eigen::VectorXd> unstable_point;
     for (const auto& bow : kBowPatterns) {
+      if (opt.deadline.passed()) break;
       Eigen::VectorXd x = guess_state(at_start, pose);
       add_bow(at_start, bow, &x, 0.5);
       Eigen::VectorXd yt = problem.pack(u_start, x);
@@ -229,6 +234,8 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   }
   if (!feasible) {
     out.has_point = false;
+    if (opt.deadline.passed())
+      return finish(SolveStatus::kTimeLimit, "the time limit ran out before a feasible point at the pose was found");
     return finish(SolveStatus::kInfeasible, why_not);
   }
 
@@ -237,15 +244,15 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   // across the redundancy: another working mode of the strips).
   const Eigen::VectorXd y_feasible = y;
   if (local) rep = backend->solve(problem, objective, &y);
-  if (local && rep.converged()) out.equilibrium = round_trip();
-  if (local && out.equilibrium.has_equilibrium() && !out.equilibrium.analysis.stable) {
+  if (local && rep.converged()) out.equilibrium = round_trip_y();
+  if (local && out.equilibrium.has_equilibrium() && !out.equilibrium.analysis.stable && !opt.deadline.passed()) {
     MultistartOptions search;
     search.samples = kStableSearchSamples;
-    InverseBackendOptions walk = opt.backend;
+    InverseBackendOptions walk = backend_options;
     walk.stop_when_feasible = false;
     walk.max_iterations = search.walk_iterations;
-    auto multistart = make_multistart_backend(solver, make_inverse_backend(solver, opt.backend),
-                                              make_inverse_backend("newton", walk), opt.backend, search);
+    auto multistart = make_multistart_backend(solver, make_inverse_backend(solver, backend_options),
+                                              make_inverse_backend("newton", walk), backend_options, search);
     Eigen::VectorXd y_stable = y_feasible;
     const SolveReport stable = multistart->solve(problem, objective, &y_stable);
     if (stable.converged()) {
@@ -253,7 +260,7 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
       rep = stable;
       rep.message = "the first optimum was unstable; a search over " + std::to_string(search.samples) +
                     " seeds found a stable one: " + stable.message;
-      out.equilibrium = round_trip();
+      out.equilibrium = round_trip_y();
     }
   }
   out.report.iterations = rep.iterations;

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "chart_refinement.hpp"
+#include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/wrench_chart.hpp"
 #include "ppcm/solvers/registry.hpp"
 
@@ -43,7 +44,7 @@ InverseTracker::InverseTracker(const Model& model, const Wrench& load, const Inv
   w_->options = options;
   w_->manipulator = make_manipulator(model);
   w_->newton = make_forward_backend("newton");
-  w_->solver = options.cold.solver.empty() ? "ipopt" : options.cold.solver;
+  w_->solver = options.cold.solver.empty() ? default_inverse_backend() : options.cold.solver;
   w_->polish = make_inverse_backend(w_->solver, options.cold.backend);
 }
 
@@ -85,11 +86,8 @@ TrackedPose InverseTracker::step(const Pose& pose, const InverseObjective& objec
       }
     }
     t.inputs = t.y.head<6>();
-    // The round trip: the forward solve at the inputs from this state.
-    const ForwardEquilibrium forward = problem.forward_at(t.inputs);
-    Eigen::VectorXd x = problem.forward_state_of(t.y);
-    const ForwardResult e = equilibrium_result(forward, x, w.newton->solve(forward, &x), /*require_stable=*/true);
-    ok = ok && drive_detail::within_input_limits(model, t.inputs) && e.report.converged();
+    const ForwardResult e = round_trip(problem, t.y, *w.newton, /*require_stable=*/true);
+    ok = ok && inputs_within_limits(model, t.inputs) && e.report.converged();
     if (ok) {
       t.pose_error = e.state.segment<3>(FL.pose()) - pose;
       ok = t.pose_error.lpNorm<Eigen::Infinity>() <= w.options.pose_tolerance;

@@ -323,7 +323,7 @@ class Tracer {
     return true;
   }
 
-  // The bending signature and the potential energy at y (MODEL.md §6), as
+  // The bending signature and the potential energy at y (docs/model.md §11), as
   // describe_equilibrium computes them, from the workspace.
   bool shape_summary(const VectorXd& y, std::array<int, kNumLimbs>* bending, double* energy) {
     VectorXd G;
@@ -600,7 +600,7 @@ struct Snap {
 
 // The stable equilibrium the platform snaps to from the fold node, at the
 // fold's t (path.hpp).
-Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt) {
+Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadline& deadline) {
   Snap out;
   const int n = tr.n();
   const double t = fold.t();
@@ -629,8 +629,11 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt) {
   if (opt.snap_solver != "newton") solvers.push_back("newton");
   int tried = 0, converged = 0;
   for (const std::string& name : solvers) {
-    std::unique_ptr<ForwardBackend> backend = make_forward_backend(name);
+    ForwardBackendOptions options = forward_backend(name).defaults;
+    options.deadline = deadline;
+    std::unique_ptr<ForwardBackend> backend = make_forward_backend(name, options);
     for (const auto& [sign, amount] : pushes) {
+      if (deadline.passed()) break;
       const ForwardEquilibrium& p = tr.problem_at(t);
       VectorXd x = forward_state(p, xe + sign * amount * mode, lambda);
       ++tried;
@@ -691,6 +694,7 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
   PathResult result;
   result.report.solver = "path";
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  const Deadline deadline = Deadline::in(opt.time_limit_s);  // for the snap solves
 
   int branch = 0;
   auto make_point = [&](const Node& node) {
@@ -782,7 +786,7 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
   result.points.push_back(make_point(cur));
   std::ostringstream notes;  // branch points, snaps and a singular start, for the final message
   if (cur.singular() || !cur.analysis.wrenches_unique) {
-    // A singular start (MODEL.md §7: parallel straight strips, where the
+    // A singular start (docs/model.md §14: parallel straight strips, where the
     // tip wrenches are not determined, or a bifurcation such as outer drives
     // moved symmetrically from home): its tangent is not the branch's. The
     // first step is a natural-parameter one, to t1 = h0: damped Newton
@@ -825,7 +829,7 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
         first.s = t1;
         cur = first;
         result.points.push_back(make_point(cur));
-        notes << "the start is singular (undetermined tip wrenches or a bifurcation, MODEL.md §7): first step to t = "
+        notes << "the start is singular (undetermined tip wrenches or a bifurcation, docs/model.md §14): first step to t = "
               << t1 << " by " << how;
         return true;
       }
@@ -855,7 +859,7 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
       if (!n_notes.empty()) os << " (" << n_notes << ")";
       if (singular_steps > 0)
         os << "; " << singular_steps << " steps from singular points (undetermined tip wrenches or a bifurcation, "
-           << "MODEL.md §7): minimum-norm tangents, the branch followed from there is not the only one";
+           << "docs/model.md §14): minimum-norm tangents, the branch followed from there is not the only one";
       return finish(SolveStatus::kConverged, os.str(), &cur);
     }
     if (!(cur.dt_ds() > 0))
@@ -892,7 +896,7 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
     Node next;
     std::string refused;
     // From a singular point (parallel straight strips, a bifurcation:
-    // MODEL.md §7) the tangent is a minimum-norm one, not the branch's: the
+    // docs/model.md §14) the tangent is a minimum-norm one, not the branch's: the
     // checks that compare the step with it do not apply there.
     const bool singular = cur.singular();
     if (singular) ++singular_steps;
@@ -935,7 +939,13 @@ PathResult follow_path(std::shared_ptr<const Manipulator> manipulator, const For
         if (!opt.snap) {
           return limit(SolveStatus::kNoProgress, "a fold ends the branch and snapping is off", fold_node);
         }
-        Snap snap = find_snap(tr, fold_node, opt);
+        Snap snap = find_snap(tr, fold_node, opt, deadline);
+        if (!snap.found && deadline.passed()) {
+          result.time_limit_reached = true;
+          std::ostringstream os;
+          os << "the time limit of " << opt.time_limit_s << " s was reached while looking for the snap from the fold";
+          return limit(SolveStatus::kIterationLimit, os.str(), fold_node);
+        }
         if (!snap.found) return limit(SolveStatus::kNoProgress, snap.message, fold_node);
         ++branch;
         Node target = snap.target;

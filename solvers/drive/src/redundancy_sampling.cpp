@@ -95,7 +95,7 @@ bool RedundancySamplingOptions::validate(std::string* why) const {
 
 RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& manipulator, const Pose& pose,
                                      const Wrench& load, const RedundancySamplingOptions& options,
-                                     const std::vector<Eigen::VectorXd>& known) {
+                                     const std::vector<Eigen::VectorXd>& known, const Deadline& deadline) {
   if (std::string why; !options.validate(&why)) throw std::invalid_argument(why);
   const auto t0 = Clock::now();
   const Model& model = manipulator->model;
@@ -105,37 +105,34 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
   RedundancySampling out;
 
   const double h = options.step;
+  // The margin in m, and as an angle over a strip length.
   const auto within_limits = [&](const Inputs& u, double margin) {
-    for (int j = 0; j < 3; ++j) {
-      if (u(2 * j) < model.prismatic_limits.min - margin || u(2 * j) > model.prismatic_limits.max + margin) return false;
-      if (u(2 * j + 1) < model.revolute_limits.min - margin / length ||
-          u(2 * j + 1) > model.revolute_limits.max + margin / length)
-        return false;
-    }
-    return true;
+    return inputs_within_limits(model, u, margin, margin / length);
   };
   const auto cell_of = [&](const Inputs& u) {
-    Cell c;
-    for (int j = 0; j < 3; ++j) {
-      c(2 * j) = int(std::floor(u(2 * j) / length / h));
-      c(2 * j + 1) = int(std::floor(u(2 * j + 1) / h));
-    }
-    return c;
+    return Cell((scaled_inputs(u, length) / h).array().floor().cast<int>());
   };
 
   // Seeds: z on the solution set.
   std::vector<ChartWrenches> seeds;
+  const auto out_of_time = [&] {
+    if (!deadline.passed()) return false;
+    out.complete = false;
+    return true;
+  };
   for (const Eigen::VectorXd& y : known) {
+    if (out_of_time()) break;
     ChartWrenches z = chart.wrenches_of(y);  // on the rails at its own pose, perhaps not at this one
     if (walker.project(&z, 30)) seeds.push_back(z);
   }
   for (const ChartWrenches& z0 : options.walk ? bowed_seeds(manipulator, pose, load) : std::vector<ChartWrenches>{}) {
+    if (out_of_time()) break;
     ChartWrenches z = z0;
     if (walker.project(&z, 30)) seeds.push_back(z);
   }
   std::mt19937 rng(options.seed);
   std::uniform_real_distribution<double> uniform(-options.seed_range, options.seed_range);
-  for (int s = 0; s < options.random_seeds; ++s) {
+  for (int s = 0; s < options.random_seeds && !out_of_time(); ++s) {
     ChartWrenches z;
     for (int i = 0; i < 6; ++i) z(i) = uniform(rng) * chart.wrench_scale()(i);
     // Moments about the world origin from tip moments.
@@ -180,12 +177,8 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
   };
   std::deque<Step> queue;
   for (const ChartWrenches& z : seeds) queue.push_back({z, Eigen::Matrix<double, 6, 1>::Zero()});
-  const auto to_inputs = [&](const Eigen::Matrix<double, 6, 1>& m) {
-    Inputs u = m;
-    for (int j = 0; j < 3; ++j) u(2 * j) *= length;
-    return u;
-  };
-  while (!queue.empty() && out.node_solves < options.max_nodes) {
+  const auto to_inputs = [&](const Eigen::Matrix<double, 6, 1>& m) { return unscaled_inputs(m, length); };
+  while (!queue.empty() && out.node_solves < options.max_nodes && !out_of_time()) {
     const Step step = queue.front();
     queue.pop_front();
     ++out.node_solves;
@@ -215,7 +208,7 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
     RedundancySample s;
     s.z = f.z;
     s.y = chart.inverse_unknowns(f.z, point);
-    if (chart.compliance(f.z, point, &s.compliance)) {
+    if (chart.compliance(point, &s.compliance)) {
       const Eigen::Matrix3d C = 0.5 * (s.compliance + s.compliance.transpose());
       Eigen::LLT<Eigen::Matrix3d> llt(C);
       if (llt.info() == Eigen::Success) s.stiffness = llt.solve(Eigen::Matrix3d::Identity());
@@ -252,7 +245,8 @@ std::list<CacheEntry> cache;  // most recently used first
 std::shared_ptr<const RedundancySampling> cached_redundancy(const std::shared_ptr<const Manipulator>& manipulator,
                                                             const Pose& pose, const Wrench& load,
                                                             const RedundancySamplingOptions& options,
-                                                            const std::vector<Eigen::VectorXd>& known) {
+                                                            const std::vector<Eigen::VectorXd>& known,
+                                                            const Deadline& deadline) {
   const std::string key = cache_key(manipulator->model, load, options);
   const double L = manipulator->characteristic_length;
   std::shared_ptr<const RedundancySampling> nearby;
@@ -276,12 +270,13 @@ std::shared_ptr<const RedundancySampling> cached_redundancy(const std::shared_pt
     RedundancySamplingOptions reuse = options;
     reuse.random_seeds = 0;
     reuse.walk = false;
-    fresh = sample_redundancy(manipulator, pose, load, reuse, seeds);
+    fresh = sample_redundancy(manipulator, pose, load, reuse, seeds, deadline);
     fresh.reused = true;
   } else {
-    fresh = sample_redundancy(manipulator, pose, load, options, known);
+    fresh = sample_redundancy(manipulator, pose, load, options, known, deadline);
   }
   auto shared = std::make_shared<const RedundancySampling>(std::move(fresh));
+  if (!shared->complete) return shared;
   std::lock_guard<std::mutex> lock(cache_mutex);
   cache.push_front({key, pose, shared});
   if (int(cache.size()) > kRedundancyCacheCapacity) cache.pop_back();

@@ -18,13 +18,6 @@ double stiffness_along(const Eigen::Matrix3d& compliance, const Eigen::Vector3d&
 namespace {
 using Clock = std::chrono::steady_clock;
 
-// The round trip of a point of the inverse problem: the forward solve at its
-// inputs from its state, analysed.
-ForwardResult round_trip(const InverseEquilibrium& problem, const Eigen::VectorXd& y, ForwardBackend& newton) {
-  const ForwardEquilibrium forward = problem.forward_at(y.head<6>());
-  Eigen::VectorXd x = problem.forward_state_of(y);
-  return equilibrium_result(forward, x, newton.solve(forward, &x), /*require_stable=*/true);
-}
 }  // namespace
 
 StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const Wrench& load,
@@ -52,7 +45,13 @@ StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const
   const auto newton = make_forward_backend("newton");
   // The greatest is polished by ipopt from the chart's refinement (its own
   // stationarity test; the refinement converges only linearly there).
-  const auto polish = make_inverse_backend("ipopt");
+  InverseBackendOptions polish_options;
+  polish_options.deadline = options.deadline;
+  // Without Ipopt no polish (null): newton cannot take max-stiffness.
+  const auto polish = has_inverse_backend("ipopt") ? make_inverse_backend("ipopt", polish_options) : nullptr;
+  GlobalSearchOptions search = options.search;
+  search.deadline = options.deadline;
+  bool out_of_time = false;
   const ForwardLayout FL{model.passive_joints_per_limb()};
 
   int failures = 0;
@@ -61,11 +60,17 @@ StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const
     DirectionRange range;
     range.direction = d_raw.normalized();
     const Eigen::Vector3d& d = range.direction;
+    if (options.deadline.passed()) {
+      out_of_time = true;
+      out.directions.push_back(range);
+      continue;
+    }
     // The greatest: max-stiffness along d. Its objective measures rotation
     // as an arc l phi; (dx, dy, dphi / l^2) makes its direction d itself.
     const auto objective =
         make_max_stiffness_objective(Eigen::Vector3d(d(0), d(1), d(2) / (length * length)), length);
-    const GlobalSearchResult g = search_globally(problem, *objective, polish.get(), options.search);
+    const GlobalSearchResult g = search_globally(problem, *objective, polish.get(), search);
+    out_of_time |= g.time_limit_reached;
     out.sampling = g.sampling;
     // The least: the stable sample of least stiffness along d.
     std::vector<std::pair<double, int>> order;
@@ -81,7 +86,7 @@ StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const
       }
     const auto extreme = [&](const Eigen::VectorXd& y, StiffnessExtreme* e) {
       e->inputs = y.head<6>();
-      e->equilibrium = round_trip(problem, y, *newton);
+      e->equilibrium = round_trip(problem, y, *newton, /*require_stable=*/true);
       const ForwardResult& r = e->equilibrium;
       if (!r.report.converged() || !r.analysis.stiffness) return false;
       if (!((r.state.segment<3>(FL.pose()) - pose).lpNorm<Eigen::Infinity>() <= options.pose_tolerance)) return false;
@@ -92,15 +97,24 @@ StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const
     if (!range.found) {
       ++failures;
       why << (failures > 1 ? "; " : "") << "direction " << d.transpose() << ": "
-          << (!g.found ? "no stable equilibrium sampled" : "a round trip failed");
+          << (g.time_limit_reached ? "the time limit ran out" : !g.found ? "no stable equilibrium sampled"
+                                                                          : "a round trip failed");
     }
     out.directions.push_back(range);
   }
   if (out.sampling)
-    for (const RedundancySample& s : out.sampling->samples) out.stable_samples += s.stiffness.has_value();
-  out.report.status = failures == 0 ? SolveStatus::kConverged : SolveStatus::kInfeasible;
+    for (const RedundancySample& s : out.sampling->samples) out.positive_samples += s.stiffness.has_value();
+  out.report.status = out_of_time     ? SolveStatus::kTimeLimit
+                      : failures == 0 ? SolveStatus::kConverged
+                                      : SolveStatus::kInfeasible;
   std::ostringstream msg;
-  if (failures == 0)
+  if (out_of_time) {
+    int done = 0;
+    for (const DirectionRange& r : out.directions) done += r.found;
+    msg << "the time limit ran out: " << done << " of " << out.directions.size() << " directions done"
+        << (failures ? " (" + why.str() + ")" : "");
+  }
+  else if (failures == 0)
     msg << "over " << (out.sampling ? out.sampling->samples.size() : 0) << " sampled equilibria at the pose";
   else
     msg << why.str();

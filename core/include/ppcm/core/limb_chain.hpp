@@ -1,4 +1,4 @@
-// One limb as a serial chain (MODEL.md §4): the active prismatic q_j and
+// One limb as a serial chain (docs/model.md §3): the active prismatic q_j and
 // revolute psi_j, then the strip discretised into n elastic revolute joints
 // at the segment midpoints (principal-axes decomposition of the segment
 // compliance), each optionally followed by an elastic axial prismatic joint.
@@ -41,7 +41,7 @@ inline int passive_revolute_index(const Discretization& d, int segment) {
   return d.axial_compliance ? 2 * segment : segment;
 }
 
-// Tangent angle of the strip at its base for the given psi (MODEL.md §2).
+// Tangent angle of the strip at its base for the given psi (docs/model.md §2).
 double base_tangent_angle(const Rail& rail, double psi);
 
 }  // namespace ppcm

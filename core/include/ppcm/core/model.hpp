@@ -1,4 +1,4 @@
-// The constants of a 3-PRFlex manipulator (MODEL.md §3): geometry, materials,
+// The constants of a 3-PRFlex manipulator (docs/model.md §12): geometry, materials,
 // limits, drive and discretisation. Plain data, no workspace: the solvers keep
 // their own Data.
 #pragma once
@@ -60,7 +60,7 @@ struct Model {
   }
 };
 
-// The embedded default of MODEL.md §3.
+// The embedded default of docs/model.md §12.
 Model default_model();
 
 // Inputs (q1, psi1, q2, psi2, q3, psi3) and the platform pose and load.

@@ -1,4 +1,4 @@
-// Reading, writing and checking model files (MODEL.md §3). Every refusal names
+// Reading, writing and checking model files (docs/model.md §12). Every refusal names
 // the offending key, e.g. "links[1].length must be > 0 (got -0.2)".
 #pragma once
 
@@ -20,7 +20,7 @@ struct ModelError : std::runtime_error {
 // template), except `discretization.axial_compliance` (default false).
 Model model_from_json(const nlohmann::json& j);
 Model load_model_file(const std::string& path);  // throws ModelError (also for I/O and syntax)
-// Written in the key order of MODEL.md §3: this is the template users copy.
+// Written in the key order of docs/model.md §12: this is the template users copy.
 nlohmann::ordered_json model_to_json(const Model& m);
 
 // Throws ModelError when a constant is out of range (non-positive length,

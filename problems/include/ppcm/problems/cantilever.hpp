@@ -3,7 +3,7 @@
 // alpha = P L^2 / EI. Unknowns: the strip's passive joints. The residual is
 // the gradient of 1/2 theta^T K theta - P . p_tip (the same limb kinematics as
 // the manipulator), its Jacobian the Hessian K - P . d^2 p_tip/dtheta^2.
-// Reference: Bisshopp & Drucker (1945), Mattiasson (1981), via MODEL.md §8.
+// Reference: Bisshopp & Drucker (1945), Mattiasson (1981), via docs/model.md §15.
 #pragma once
 
 #include <optional>

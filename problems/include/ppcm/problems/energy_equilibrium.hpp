@@ -1,4 +1,4 @@
-// The forward equilibrium in its energy form (MODEL.md §5): a stationary
+// The forward equilibrium in its energy form (docs/model.md §6): a stationary
 // point of the total potential
 //   V(theta, pose) = sum_j 1/2 theta_j^T K_p theta_j - (fx x + fy y + mz phi)
 // subject to the closure of each limb,

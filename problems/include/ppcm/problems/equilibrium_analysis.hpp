@@ -1,5 +1,5 @@
 // Cartesian stiffness, compliance and stability of an equilibrium, derived
-// analytically from the energy form (MODEL.md §5): no finite differences.
+// analytically from the energy form (docs/model.md §6-§8): no finite differences.
 //
 // Method. The admissible variations (dtheta, dpose) satisfy A dx = 0 (the
 // linearised closure). Per limb, split dtheta_j into the part that moves the

@@ -17,8 +17,8 @@ struct EquilibriumShape {
   Pose pose = Pose::Zero();
   std::array<Wrench, kNumLimbs> tip_wrenches{};
   std::array<std::vector<se2::Vec2>, kNumLimbs> points;  // base, joint points, tip
-  std::array<int, kNumLimbs> bending{};                  // MODEL.md §6, +-1 or 0
-  // V = sum 1/2 theta^T K_p theta - (fx x + fy y + mz phi) [J] (MODEL.md §6).
+  std::array<int, kNumLimbs> bending{};                  // docs/model.md §11, +-1 or 0
+  // V = sum 1/2 theta^T K_p theta - (fx x + fy y + mz phi) [J] (docs/model.md §11).
   double energy = 0.0;
 };
 

@@ -1,4 +1,4 @@
-// The forward kinetostatic equilibrium of MODEL.md §5, posed once for every
+// The forward kinetostatic equilibrium of docs/model.md §5, posed once for every
 // backend. Inputs and load are given; the unknowns are, in this order, the
 // named variable blocks
 //   theta_1, theta_2, theta_3   passive joints of each limb (np each)

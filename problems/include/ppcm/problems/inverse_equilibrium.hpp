@@ -1,4 +1,4 @@
-// The redundant inverse problem (MODEL.md §5): the platform pose and load are
+// The redundant inverse problem (docs/model.md §9): the platform pose and load are
 // given; the unknowns are, in this order, the named blocks
 //   u                           the six inputs (q1, psi1, q2, psi2, q3, psi3)
 //   theta_1, theta_2, theta_3   passive joints (np each)

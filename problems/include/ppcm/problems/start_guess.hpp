@@ -17,7 +17,7 @@ Eigen::VectorXd guess_state(const ForwardEquilibrium& problem, const Pose& pose)
 // s / L), which leaves the tip pose almost unchanged), signs[j] choosing
 // strip j's side and `amplitude` the turn in rad over the strip: small
 // (0.02) to leave the symmetric straight state on a chosen side of the
-// bifurcation of MODEL.md §7; large (0.5) to start a compressed strip on one
+// bifurcation of docs/model.md §14; large (0.5) to start a compressed strip on one
 // of its buckled sides.
 void add_bow(const ForwardEquilibrium& problem, const std::array<int, 3>& signs, Eigen::VectorXd* x,
              double amplitude);

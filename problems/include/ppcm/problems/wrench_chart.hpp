@@ -70,7 +70,7 @@ class WrenchChart {
   // F_3 = F_e(pose, load) - F_1 - F_2. O(n) and one 9 x 9 solve, against
   // the dense analysis's O(n^3); the same C (tests). False where that
   // system is singular (C undefined, e.g. straight strips).
-  bool compliance(const ChartWrenches& z, const ChartPoint& point, Eigen::Matrix3d* C) const;
+  bool compliance(const ChartPoint& point, Eigen::Matrix3d* C) const;
 
   // The unknowns of InverseEquilibrium (InverseLayout) at a shot point.
   Eigen::VectorXd inverse_unknowns(const ChartWrenches& z, const ChartPoint& point) const;

@@ -27,6 +27,9 @@ struct ForwardBackendOptions {
   // whatever its stability; report.saddle says where it ended at a saddle.
   bool seek_stable = false;
 
+  // Stop there (kTimeLimit); none by default.
+  Deadline deadline;
+
   // False, with a reason naming the option, when they cannot be used.
   bool validate(std::string* why) const;
 };

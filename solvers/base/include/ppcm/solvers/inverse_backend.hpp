@@ -24,6 +24,9 @@ struct InverseBackendOptions {
   // then only chooses the direction of the steps). Honoured by every backend.
   bool stop_when_feasible = false;
 
+  // Stop there (kTimeLimit); none by default.
+  Deadline deadline;
+
   // False, with a reason naming the option, when they cannot be used.
   bool validate(std::string* why) const;
 };

@@ -1,6 +1,6 @@
 // The closed-form Newton iteration (paper eq. 9) with the safeguards a real
 // solver needs: a minimum-norm step where the Newton matrix is singular
-// (the straight configuration, MODEL.md §7), an optional step-length cap and
+// (the straight configuration, docs/model.md §14), an optional step-length cap and
 // a backtracking line search on the merit 1/2 |r|^2.
 //
 // The iteration does not know how the linear system is solved: a
@@ -23,6 +23,7 @@ struct NewtonOptions {
   double backtrack = 0.5;             // line-search reduction factor
   double min_step_fraction = 1e-6;    // below this fraction the line search gives up
   double max_step = 0.0;              // cap on |dx|_inf per iteration, 0 = none
+  Deadline deadline;                  // checked before every iteration
 
   // False, with a reason naming the option, when the options cannot be used.
   bool validate(std::string* why) const;

@@ -19,9 +19,25 @@ enum class SolveStatus {
   kInfeasible,         // the backend proved or reported the constraints infeasible
   kInvalidOptions,     // the options were refused before solving
   kUnstable,           // converged to an equilibrium that is not stable
+  kTimeLimit,          // the request's deadline passed before an answer
 };
 
 const char* to_string(SolveStatus s);
+
+// The wall-clock deadline of one request (a --time-limit), shared by every
+// solve it makes: backends stop at it, the drivers start nothing after it.
+// Absolute rather than a duration, so that it holds across many solves.
+// Default: none.
+struct Deadline {
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point at = Clock::time_point::max();
+
+  // `seconds` from now; 0 (or +inf) is none.
+  static Deadline in(double seconds);
+  bool none() const { return at == Clock::time_point::max(); }
+  bool passed() const { return !none() && Clock::now() >= at; }
+  double remaining_s() const;  // +inf when none, 0 once passed
+};
 
 struct IterationRecord {
   int iteration = 0;
@@ -51,7 +67,9 @@ struct SolveReport {
 // report already closed, options that do not validate (kInvalidOptions), a
 // start of the wrong size (kInvalidOptions) and a start that is not finite
 // (kNumericalFailure); finish(status, message) sets both and the time since
-// construction, and returns the report.
+// construction, and returns the report. A solve that ends unconverged after
+// the deadline of its options (open) ends kTimeLimit, whatever its own
+// reason: running out of time is why it did not finish.
 class SolveGuard {
  public:
   explicit SolveGuard(std::string solver) : start_(std::chrono::steady_clock::now()) {
@@ -69,6 +87,7 @@ class SolveGuard {
       finish(SolveStatus::kInvalidOptions, why);
       return false;
     }
+    deadline_ = options.deadline;
     return open_start(start, expected_size);
   }
   bool open_start(const Eigen::VectorXd& start, Eigen::Index expected_size);
@@ -80,6 +99,7 @@ class SolveGuard {
  private:
   SolveReport report_;
   std::chrono::steady_clock::time_point start_;
+  Deadline deadline_;
 };
 
 }  // namespace ppcm

@@ -1,6 +1,6 @@
 // Getting an equilibrium for given inputs and load, with any backend:
 // from a guessed pose, or, without a guess, by continuation from the
-// straight configuration (MODEL.md §7: large input or load changes need it).
+// straight configuration (docs/model.md §14: large input or load changes need it).
 // The equilibrium returned is analysed (stiffness, stability, mode).
 #pragma once
 
@@ -30,6 +30,10 @@ struct ForwardSolveOptions {
   double min_step = 1.0 / 4096;     // give up below this step
   int max_steps = 400;
   bool require_stable = true;       // an unstable equilibrium is reported as kUnstable
+  // No solve starts after it, and the backends stop at it (kTimeLimit, no
+  // equilibrium). The analysis of an equilibrium found (dense, O(n^3)) is
+  // not interrupted. None by default.
+  Deadline deadline;
 
   bool validate(std::string* why) const;
 };

@@ -41,13 +41,17 @@ struct GlobalSearchOptions {
   int polish = 1;          // while unmet, the backend polishes this many of the best refined points
   double distinct = 0.25;  // candidates this far apart in the input metric (q / L, psi) at least
   bool use_cache = true;
+  // After it nothing new starts (sampling, refinement, polish): the best
+  // stable point so far is returned with time_limit_reached. The local
+  // backend has its own (InverseBackendOptions::deadline). None by default.
+  Deadline deadline;
 
   bool validate(std::string* why) const;
 };
 
 struct GlobalSearchResult {
   std::shared_ptr<const RedundancySampling> sampling;
-  int stable_samples = 0;  // samples with a positive definite compliance (not all stable)
+  int positive_samples = 0;  // samples with a positive definite compliance (necessary for stability, not sufficient)
   int refined = 0;         // candidates refined in the chart
   bool found = false;      // a stable point exists
   bool polished = false;   // the local backend ran
@@ -58,6 +62,7 @@ struct GlobalSearchResult {
   double value = 0.0;      // the objective there
   EquilibriumAnalysis analysis;
   SolveReport local;       // the local backend's solve that gave y (else its first)
+  bool time_limit_reached = false;  // the deadline cut the search short
   double time_s = 0.0;
 };
 

@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "ppcm/core/configuration.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/global_search.hpp"
 #include "ppcm/solvers/inverse_backend.hpp"
@@ -23,12 +24,19 @@ namespace ppcm {
 enum class InverseSearch { kAuto, kLocal, kGlobal };
 
 struct InverseSolveOptions {
-  std::string solver;                 // empty: `ipopt` (`newton` is the fast choice for tracking with nearest)
+  std::string solver;                 // empty: default_inverse_backend(), ipopt if built, else newton
+                                      // (`newton` is the fast choice for tracking with nearest)
   InverseBackendOptions backend;
   std::optional<Inputs> start_inputs; // default: the straight configuration's inputs
   double pose_tolerance = 1e-8;       // round trip: |achieved - asked|_inf [m, rad]
   InverseSearch search = InverseSearch::kAuto;
   GlobalSearchOptions global;
+  // The request's deadline, for every stage and backend (their own
+  // deadlines are replaced by it). When it passes: kTimeLimit, with the best
+  // point so far (a stable sample of the global search, the backend's best
+  // feasible point, or the feasible start) and no round trip. None by
+  // default.
+  Deadline deadline;
 };
 
 struct InverseResult {
@@ -44,12 +52,10 @@ struct InverseResult {
   std::optional<GlobalSearchResult> global;
 };
 
-// Whether every clamp point at `pose` is within a strip length of the
-// segment of its rail the prismatic limits allow: necessary for an
-// equilibrium of inextensible strips (axial compliance stretches a strip by
-// far less than the 1e-3 L allowed). If not, *why says which strip and by
-// how much. Every solve at a pose refuses such a pose first.
-bool pose_within_reach(const Model& model, const Pose& pose, std::string* why);
+// The round trip of a point y of the inverse problem: the forward solve at
+// its inputs, from its own state, by `backend` (newton), analysed.
+ForwardResult round_trip(const InverseEquilibrium& problem, const Eigen::VectorXd& y, ForwardBackend& backend,
+                         bool require_stable);
 
 // Throws std::invalid_argument for an unknown solver, or one that does not
 // support the objective.

@@ -1,5 +1,5 @@
 // Every equilibrium found at given inputs and load, stable and unstable: the
-// working modes of MODEL.md §6 (`ppcm modes`).
+// working modes of docs/model.md §11 (`ppcm modes`).
 //
 // Algorithm (seeded starts, then deflation; Farrell, Birkisson & Funke 2015):
 //   round 0   the continuation from the straight configuration of
@@ -13,7 +13,7 @@
 //             (guess_state) with a bow of amplitude bow_angle and sign s_j
 //             added to strip j, and its own joint angles with each strip's
 //             first-mode component replaced by s_j max(|its component|,
-//             bow_angle): each strip bowing either way (MODEL.md §6). Then
+//             bow_angle): each strip bowing either way (docs/model.md §11). Then
 //             two sway starts: the beam-theory shapes at its pose shifted
 //             by +-sway strip lengths along x (the strips' other buckling
 //             mode). 18 starts per equilibrium.
@@ -79,7 +79,7 @@ struct ModesOptions {
   // max-norm [rad]. A converged state has |r|_inf <= 1e-10. At a regular
   // equilibrium that fixes the joint angles to ~|J^-1| 1e-10 (< 1e-8 rad
   // here), so 1e-6 would do; but at a singular one (a fold, a bifurcation,
-  // the self-stressed straight strips of MODEL.md §7) Newton may stop
+  // the self-stressed straight strips of docs/model.md §14) Newton may stop
   // anywhere within ~sqrt(1e-10) along the degenerate direction: at the
   // straight home state under a 15 N compressive load, Newton from nearby
   // starts stopped at states 2e-6 rad from it, each meeting the tolerance.
@@ -115,7 +115,7 @@ struct ModesResult {
   Inputs inputs = Inputs::Zero();
   Wrench load = Wrench::Zero();
   // Every distinct equilibrium found, each converged and analysed: stable
-  // ones first, then by increasing energy (shape->energy, MODEL.md §6).
+  // ones first, then by increasing energy (shape->energy, docs/model.md §11).
   // modes[i].report.status is kConverged for stable and unstable alike;
   // modes[i].analysis.stable tells them apart.
   std::vector<ForwardResult> modes;
@@ -154,8 +154,8 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
                        const ModesOptions& options);
 ModesResult find_modes(const Model& model, const Inputs& inputs, const Wrench& load, const ModesOptions& options);
 
-// The equilibrium with the bending signature `bending` (each +-1, MODEL.md
-// §6) among those find_modes finds with options.solver: the stable one of
+// The equilibrium with the bending signature `bending` (each +-1,
+// docs/model.md §11) among those find_modes finds with options.solver: the stable one of
 // least energy; with options.require_stable false, else an unstable one.
 // None: the report is kInfeasible and names the signatures that were found.
 // Throws as find_modes, and for a signature entry other than +-1.

@@ -1,8 +1,8 @@
 // Quasi-static paths: pseudo-arclength continuation of the forward
-// equilibrium (MODEL.md §5) from a known equilibrium along a straight segment
+// equilibrium (docs/model.md §5) from a known equilibrium along a straight segment
 // in the inputs and/or the load, with its folds, branch points and the snaps
-// at folds (MODEL.md §6). The library function behind `ppcm path`
-// (INTERFACE.md, `path --json`).
+// at folds (docs/model.md §11). The library function behind `ppcm path`
+// (docs/cli.md, `path --json`).
 //
 // The path. t in [0, 1] parametrises
 //   u(t) = u0 + t (u1 - u0),   F(t) = F0 + t (F1 - F0),
@@ -54,7 +54,7 @@
 //    the branch's, the corrector-distance and turn checks are skipped.
 //  A singular start (parallel straight strips, where the tip wrenches are
 //  not determined, e.g. home; or a bifurcation such as moving the outer
-//  drives apart from home, MODEL.md §7) makes its first step to t = 1/steps
+//  drives apart from home, docs/model.md §14) makes its first step to t = 1/steps
 //  (or initial_step) in the natural parameter: damped Newton from the start
 //  (as is, then with small bows of the strips to choose a side), else
 //  solve_forward there from the start's pose, else solve_forward's
@@ -117,7 +117,7 @@
 // fold of its branch. The last point is at t = 1 exactly when the path
 // converged.
 //
-// For the command line (INTERFACE.md, `path --json`): status and message
+// For the command line (docs/cli.md, `path --json`): status and message
 // are report's (to_string(report.status); "time_limit" when
 // time_limit_reached); each point gives t, inputs, load, pose, stable,
 // stability_margin, bending, limb_order; each event type (to_string), t,
@@ -153,7 +153,7 @@ struct PathOptions {
   double time_limit_s = 0.0;           // wall-clock budget, 0: none
   bool detect_branch_points = true;
   bool snap = true;                    // false: a fold ends the path (limit event)
-  std::string snap_solver = "ipopt";   // energy minimiser for the snap (registry name)
+  std::string snap_solver = default_snap_backend();  // energy minimiser for the snap (registry name)
   double snap_min_distance = 1e-3;     // a snap target closer to the fold state (see above) is the fold state
 
   // False, with a reason naming the option and its value, when they cannot
@@ -162,7 +162,7 @@ struct PathOptions {
 };
 
 enum class PathEventType { kFold, kBranchPoint, kSnap, kLimit };
-// "fold", "branch_point", "snap", "limit" (INTERFACE.md).
+// "fold", "branch_point", "snap", "limit" (docs/cli.md).
 const char* to_string(PathEventType type);
 
 struct PathEvent {
@@ -192,7 +192,7 @@ struct PathPoint {
   Pose pose = Pose::Zero();
   bool stable = false;
   double stability_margin = 0.0;
-  std::array<int, kNumLimbs> bending{};  // MODEL.md §6
+  std::array<int, kNumLimbs> bending{};  // docs/model.md §11
   std::string limb_order;                // e.g. "1-2-3"
   double energy = 0.0;                   // V [J]
   double dt_ds = 0.0;                    // t-component of the unit tangent

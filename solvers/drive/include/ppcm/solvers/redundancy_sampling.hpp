@@ -16,7 +16,7 @@
 //   The inputs, binned in cells of `step`, tell where the walk has been; two
 //   equilibria at the same inputs (two working modes) are told apart by the
 //   middles of their strips. (A grid in psi alone is no chart: near-straight
-//   strips make it singular, MODEL.md section 7.)
+//   strips make it singular, docs/model.md §14.)
 // - Every point within the limits is a sample, with its compliance from the
 //   chart (O(n)); stability is left to whoever picks a sample (the dense
 //   analysis costs ~25 chart compliances).
@@ -32,6 +32,7 @@
 #include "ppcm/core/manipulator.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/wrench_chart.hpp"
+#include "ppcm/solvers/solve_report.hpp"
 
 namespace ppcm {
 
@@ -72,12 +73,15 @@ struct RedundancySampling {
   int nodes_converged = 0;  // and converged
   double time_s = 0.0;
   bool reused = false;                    // seeded by a cached sampling at a nearby pose
+  bool complete = true;                   // false: the deadline cut the seeding or the walk
 };
 
 // `known`: InverseEquilibrium unknowns of equilibria at this pose (seeds).
+// After `deadline` no projection starts: what was found is returned, marked
+// incomplete.
 RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& manipulator, const Pose& pose,
                                      const Wrench& load, const RedundancySamplingOptions& options,
-                                     const std::vector<Eigen::VectorXd>& known = {});
+                                     const std::vector<Eigen::VectorXd>& known = {}, const Deadline& deadline = {});
 
 // The same through a process-wide cache keyed by the model, the pose, the
 // load and the options: a repeated request returns the stored sampling; a
@@ -85,11 +89,12 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
 // 0.02 L and 0.05 rad) moves that one's samples there (each projected onto
 // the new pose's solution set, no walk, no random seeds).
 // Thread-safe. At most `capacity` samplings are kept (least recently used
-// dropped).
+// dropped); an incomplete one (cut by the deadline) is not kept.
 std::shared_ptr<const RedundancySampling> cached_redundancy(const std::shared_ptr<const Manipulator>& manipulator,
                                                             const Pose& pose, const Wrench& load,
                                                             const RedundancySamplingOptions& options,
-                                                            const std::vector<Eigen::VectorXd>& known = {});
+                                                            const std::vector<Eigen::VectorXd>& known = {},
+                                                            const Deadline& deadline = {});
 void clear_redundancy_cache();
 constexpr int kRedundancyCacheCapacity = 16;
 

@@ -40,6 +40,15 @@ const ForwardBackendEntry& forward_backend(const std::string& name);
 const InverseBackendEntry& inverse_backend(const std::string& name);
 std::vector<std::string> forward_backend_names();
 std::vector<std::string> inverse_backend_names();
+// Whether it was built: ceres*, ipopt and nlopt* are optional (CMake's
+// PPCM_WITH_CERES, PPCM_WITH_IPOPT, PPCM_WITH_NLOPT); newton* always is.
+bool has_forward_backend(const std::string& name);
+bool has_inverse_backend(const std::string& name);
+// The defaults among those built: the inverse solve's ("ipopt", else
+// "newton") and the energy minimiser of a path's snap ("ipopt", else
+// "nlopt", else "newton").
+std::string default_inverse_backend();
+std::string default_snap_backend();
 
 // With the entry's defaults, or with options given in full (start from
 // forward_backend(name).defaults to change one).

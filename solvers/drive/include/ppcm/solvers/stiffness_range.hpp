@@ -49,13 +49,16 @@ struct StiffnessRangeOptions {
     return o;
   }();
   double pose_tolerance = 1e-8;  // the round trips must reach the pose to this [m, rad]
+  // When it passes, the directions not yet done are not found and the
+  // status is kTimeLimit (those done keep their extremes). None by default.
+  Deadline deadline;
 };
 
 struct StiffnessRangeResult {
-  SolveReport report;  // converged when every direction has both extremes, round-tripped
+  SolveReport report;  // converged when every direction has both extremes, round-tripped; or kTimeLimit
   std::vector<DirectionRange> directions;
   std::shared_ptr<const RedundancySampling> sampling;
-  int stable_samples = 0;
+  int positive_samples = 0;
 };
 
 // directions: each a nonzero finite 3-vector (throws std::invalid_argument

@@ -19,7 +19,7 @@ namespace ppcm {
 // solves process-wide, so parallel callers wait for each other.
 std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options);
 
-// `ipopt` for the redundant inverse problem (InverseEquilibrium, MODEL.md §5):
+// `ipopt` for the redundant inverse problem (InverseEquilibrium, docs/model.md §9):
 // a thin translation of the shared InverseProgram into Ipopt's TNLP, every
 // inverse unknown y = (u, theta, F) at once under Ipopt's interior point
 // method, with

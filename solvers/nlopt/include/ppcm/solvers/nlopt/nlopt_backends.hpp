@@ -1,5 +1,5 @@
 // `nlopt` and `nlopt-auglag`: the forward equilibrium in its energy form
-// (EnergyEquilibrium, MODEL.md §5) with NLopt: minimise the total potential V
+// (EnergyEquilibrium, docs/model.md §6) with NLopt: minimise the total potential V
 // with its gradient subject to the 9 closure equalities (one mconstraint with
 // its Jacobian), from the energy variables of the incoming state.
 //
@@ -69,8 +69,8 @@ enum class NloptMethod { kSlsqp, kAugmentedLagrangian };
 // `nlopt` (SLSQP) and `nlopt-auglag`: the energy form with NLopt.
 std::unique_ptr<ForwardBackend> make_nlopt_backend(const ForwardBackendOptions& options, NloptMethod method);
 
-// `nlopt` for the redundant inverse problem (InverseEquilibrium, MODEL.md
-// §5): NLOPT_LD_SLSQP from the incoming y (feasible or not) over every
+// `nlopt` for the redundant inverse problem (InverseEquilibrium,
+// docs/model.md §9): NLOPT_LD_SLSQP from the incoming y (feasible or not) over every
 // inverse unknown y = (u, theta, F) at once; every objective. A thin
 // translator of the shared InverseProgram (ppcm/problems/inverse_program.hpp)
 // to NLopt: the objective with its exact gradient, the forward residual at
