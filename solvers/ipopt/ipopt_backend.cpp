@@ -30,7 +30,6 @@ class EnergyTnlp final : public Ipopt::TNLP {
   EnergyTnlp(const EnergyEquilibrium& problem, const Eigen::VectorXd& x0, const Multipliers& lambda0,
              int max_iterations, const Deadline& deadline)
       : problem_(problem),
-        deadline_(deadline),
         layout_(problem.layout()),
         data_(problem.make_data()),
         x0_(x0),
@@ -39,7 +38,8 @@ class EnergyTnlp final : public Ipopt::TNLP {
         kinematics_x_(layout_.size()),
         c_(EnergyLayout::kNumConstraints),
         gradient_(layout_.size()),
-        limb_hessian_(layout_.np, layout_.np) {
+        limb_hessian_(layout_.np, layout_.np),
+        deadline_(deadline) {
     history_.reserve(max_iterations + 1);
   }
 
