@@ -2,6 +2,8 @@
 # CI's sanitizer run: the test suite built with AddressSanitizer and
 # UndefinedBehaviorSanitizer at -O1 (assertions on) in build-sanitize/, and
 # run there, without the benchmarks (not built, and benchmark_floors skipped),
+# the tool-level experiments check (the same experiments run sanitized as unit
+# tests; it would add their figures, drawn by an unsanitized python),
 # the Python module (python3 would need the sanitizer runtimes preloaded) and
 # the install test (it builds a downstream project, which is not sanitized).
 #
@@ -31,7 +33,7 @@ cmake --build build-sanitize -j"$(nproc)"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_init_order=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 echo "sanitizer run (address, undefined) of the unit tests in build-sanitize/"
-ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -E '^(benchmark_floors|Fuzz.*|install.*)$'
+ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -E '^(benchmark_floors|Fuzz.*|install.*|experiments_quick_all)$'
 # The fuzz tests verbosely, so that the log shows their seed and case counts
 # (the command-line cases run the sanitized `ppcm`).
 ctest --test-dir build-sanitize -j"$(nproc)" --output-on-failure --no-tests=error -R '^Fuzz' -V

@@ -203,3 +203,26 @@ else()
   add_test(NAME docs_cli_reference COMMAND sh -c "echo 'python3 not found: docs/cli.md was not checked'; exit 1")
 endif()
 set_tests_properties(docs_model_schema docs_cli_reference PROPERTIES TIMEOUT 300)
+
+# The experiments (experiments/lab) in their small configurations (n = 10,
+# coarse grids): the physics claims each one checks, and the files it writes.
+add_executable(ppcm_experiment_tests
+  test_experiment_framework.cpp
+  test_experiment_redundancy.cpp
+  test_experiment_load_deflection.cpp
+  test_experiment_variable_stiffness.cpp
+  test_experiment_reconfiguration.cpp
+  test_experiment_workspace.cpp
+  test_experiment_convergence.cpp
+  test_experiment_solvers.cpp
+)
+target_link_libraries(ppcm_experiment_tests PRIVATE ppcm_experiments GTest::gtest_main)
+gtest_discover_tests(ppcm_experiment_tests DISCOVERY_TIMEOUT 60)
+# The same through the tool, figures included: exit 0, every figure and
+# table written, every CSV column documented in the README with its unit.
+if(PPCM_DOCS_PYTHON3)
+  add_test(NAME experiments_quick_all
+           COMMAND ${PPCM_DOCS_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_experiments.py $<TARGET_FILE:ppcm>
+                   ${PROJECT_SOURCE_DIR}/README.md ${CMAKE_CURRENT_BINARY_DIR}/experiments_quick_all)
+  set_tests_properties(experiments_quick_all PROPERTIES TIMEOUT 1500)
+endif()

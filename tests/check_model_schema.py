@@ -247,8 +247,6 @@ KNOWN_GAPS = [
     ("revolute limits with min = max", with_value(default, ("limits", "revolute"), [1, 1])),
     ("thickness 1e200: EI overflows", with_value(default, ("links", "thickness"), 1e200)),
     ("youngs_modulus 1e-320: EI vanishes", with_value(default, ("links", "youngs_modulus"), 1e-320)),
-    ("rail direction [1e300, 0]: its norm overflows", with_value(default, ("rails", 0, "direction"), [1e300, 0])),
-    ("rail direction [1e-200, 0]: its norm underflows", with_value(default, ("rails", 0, "direction"), [1e-200, 0])),
 ]
 
 
@@ -258,11 +256,6 @@ def inexpressible_violation(doc):
         lo, hi = doc["limits"][key]
         if not lo < hi:
             return "limits.%s min < max" % key
-    for rail in doc["rails"]:
-        x, y = (float(v) for v in rail["direction"])
-        squared = x * x + y * y  # Eigen's norm: overflows or underflows like this
-        if (x != 0 or y != 0) and not 0 < squared < float("inf"):  # [0, 0] is the schema's to refuse
-            return "rail direction norm overflow or underflow"
     strips = doc["links"] if isinstance(doc["links"], list) else [doc["links"]]
     for s in strips:
         if not all(s[k] > 0 for k in ("length", "width", "thickness", "youngs_modulus")):

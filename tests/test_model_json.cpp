@@ -152,6 +152,13 @@ TEST(ModelJson, RailDirectionIsNormalised) {
   EXPECT_NEAR(m.rails[0].direction.norm(), 1.0, 1e-15);
   EXPECT_EQ(m.rails[1].direction, Eigen::Vector2d(0, -1));
   EXPECT_EQ(m.rails[2].direction, Eigen::Vector2d(1, 0));
+  // Huge and tiny components: |d|^2 would overflow (underflow) on its own.
+  j["rails"][0]["direction"] = {1e300, 0};
+  j["rails"][1]["direction"] = {0, -1e-300};
+  const Model huge = ppcm::model_from_json(j);
+  // To rounding: the scaled norm divides once more than the plain one.
+  EXPECT_TRUE(huge.rails[0].direction.isApprox(Eigen::Vector2d(1, 0), 1e-15)) << huge.rails[0].direction.transpose();
+  EXPECT_TRUE(huge.rails[1].direction.isApprox(Eigen::Vector2d(0, -1), 1e-15)) << huge.rails[1].direction.transpose();
   // A written model with a normalised oblique rail reads back bit for bit.
   expect_same(ppcm::model_from_json(ppcm::model_to_json(m)), m);
 }

@@ -50,6 +50,34 @@ TEST(GlobalSearch, MeetsAttainableTargets) {
   EXPECT_EQ(checked, 3);
 }
 
+// A target whose hidden inputs sit near a prismatic limit (target 22 of
+// seed 1 in the study: q3 3.2 mm inside -0.2 m). Its equilibrium is on a
+// sheet of strongly self-stressed strips (tip forces ~45 N, kinked against
+// each other) that lies within the limits only in a sliver ~2 cm thick
+// along the face q3 = -0.2 m, and that the walk reaches from the rest of
+// the set only through the outside of the limits: with the walks stopped
+// 0.05 m past the limits (the old margin) the best answer was 98 % off;
+// with 0.1 m (RedundancySamplingOptions::limit_margin) it is met. ~1 s.
+TEST(GlobalSearch, MeetsATargetWhoseInputsSitNearAPrismaticLimit) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
+  Model model = default_model();
+  const std::vector<AttainableTarget> targets = attainable_targets(model, 23, 1);
+  const AttainableTarget& t = targets[22];
+  // The premise (the generator's draw): 4 mm, not more, from the limit.
+  double to_limit = INFINITY;
+  for (int j = 0; j < kNumLimbs; ++j)
+    to_limit = std::min({to_limit, t.inputs(2 * j) - model.prismatic_limits.min,
+                         model.prismatic_limits.max - t.inputs(2 * j)});
+  ASSERT_LT(to_limit, 0.004);
+  const auto objective = make_target_stiffness_objective(t.stiffness);
+  InverseSolveOptions opt;
+  opt.global.use_cache = false;
+  const InverseResult r = solve_inverse(model, t.pose, t.load, *objective, opt);
+  ASSERT_TRUE(r.global.has_value());
+  EXPECT_TRUE(r.global->met);
+  expect_meets(r, t);
+}
+
 // A target out of reach at this pose (the greatest stiffness along phi in
 // reach is ~9 N m/rad, along x the least is ~1 N/m: 3000, 3000, 3 asks for
 // a combination no stable actuation has): the answer is the nearest attainable point in

@@ -222,7 +222,8 @@ Model model_from_json(const json& j) {
     Eigen::Vector2d d = point(member(rails[i], p, "direction"), p + ".direction");
     // Normalise, but leave a direction that is already unit untouched so that
     // a written model reads back bit for bit. A zero one is refused below.
-    const double norm = d.norm();
+    // stableNorm: |(1e300, 0)| overflows in norm() and would become (0, 0).
+    const double norm = d.stableNorm();
     if (norm > 0.0 && std::abs(norm - 1.0) > 1e-12) d /= norm;
     m.rails[i].direction = d;
   }

@@ -5,6 +5,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <Eigen/Core>
 
@@ -17,5 +18,7 @@ struct UsageError : std::invalid_argument {
 double parse_number(const std::string& option, const std::string& text);
 Eigen::VectorXd parse_vector(const std::string& option, const std::string& text, int count);
 int parse_int(const std::string& option, const std::string& text, int min, int max);
+// --shard i/N: (i, N) with 0 <= i < N.
+std::pair<int, int> parse_shard(const std::string& text);
 
 }  // namespace ppcm::cli

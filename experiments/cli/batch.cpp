@@ -614,19 +614,6 @@ void answer_lines(const Answerer& answerer, const Settings& s, const std::functi
   sink.flush();
 }
 
-std::pair<int, int> parse_shard(const std::string& text) {
-  const size_t slash = text.find('/');
-  const std::string bad = "--shard takes i/N with 0 <= i < N (got '" + text + "')";
-  if (slash == std::string::npos) throw UsageError(bad);
-  int i, n;
-  try {
-    n = parse_int("--shard", text.substr(slash + 1), 1, 1000000);
-    i = parse_int("--shard", text.substr(0, slash), 0, n - 1);
-  } catch (const UsageError&) {
-    throw UsageError(bad);
-  }
-  return {i, n};
-}
 
 }  // namespace
 

@@ -14,6 +14,7 @@
 #include "arguments.hpp"
 #include "batch.hpp"
 #include "commands.hpp"
+#include "experiment_command.hpp"
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/core/model_json.hpp"
 #include "ppcm/solvers/registry.hpp"
@@ -101,6 +102,7 @@ int main(int argc, char** argv) {
   add_common(range_cmd);
   add_stiffness_range_options(range_cmd, range_args);
   const BatchCommand batch = add_batch_command(app, common);
+  const ExperimentCommand experiment = add_experiment_command(app, common);
 
   try {
     app.parse(argc, argv);
@@ -140,6 +142,7 @@ int main(int argc, char** argv) {
     if (path_cmd->parsed()) status = run_path(model, common, path_args, answer);
     if (range_cmd->parsed()) status = run_stiffness_range(model, common, range_args, answer);
     if (batch.cmd->parsed()) status = run_batch(model, common, batch, std::cout);
+    if (experiment.cmd->parsed()) status = run_experiment_command(model, common, experiment, std::cout);
   } catch (const UsageError& e) {
     clock.claim();
     std::cerr << "ppcm: " << one_line(e.what()) << "\n";

@@ -56,9 +56,16 @@ struct RedundancySamplingOptions {
   double seed_range = 3.0;   // their spread, in EI/L^2 and EI/L
   int max_nodes = 20000;     // bound on the projections
   unsigned seed = 1;         // of the random wrench seeds
-  // Walks continue this far past the prismatic limits (a sheet may come
-  // back within them) but only nodes within the limits are samples [m].
-  double limit_margin = 0.05;
+  // Walks continue this far past the prismatic limits, and this over a
+  // strip length past the revolute ones (a sheet may come back within
+  // them), but only nodes within the limits are samples [m]. Some sheets
+  // (strongly self-stressed strips, kinked against each other) lie within
+  // the limits only in slivers along a face, and are reached from the rest
+  // of the set only through the outside: at 0.05 (a third of a step) the
+  // study above meets 48 of 50 at seed 1 and 44 at seed 2, at 0.1 49 and
+  // 48 (median time per solve 20-30 % more, 90 % time 25-37 %), at 0.15
+  // 49 and 49 (median ~45-70 % more).
+  double limit_margin = 0.1;
   // False: the seeds only, each projected, no walk (how a sampling at a
   // nearby pose is moved to this one).
   bool walk = true;
