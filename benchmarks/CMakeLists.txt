@@ -35,3 +35,12 @@ endif()
 # Stiffness shaping: the cold global search, warm tracking, the attainable range.
 add_executable(ppcm_stiffness_benchmarks stiffness_benchmarks.cpp)
 target_link_libraries(ppcm_stiffness_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+
+# The stiffness and stability analysis against n (the O(n) chain elimination
+# against the dense reference).
+add_executable(ppcm_analysis_benchmarks analysis_benchmarks.cpp)
+target_link_libraries(ppcm_analysis_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+
+# A fresh process's first solve against the same solve in steady state.
+add_executable(ppcm_first_solve first_solve.cpp)
+target_link_libraries(ppcm_first_solve PRIVATE ppcm::solvers)

@@ -42,11 +42,13 @@ void track(benchmark::State& state) {
     return;
   }
   auto newton = make_inverse_backend("newton");
+  // Built once, as a control loop would: the chains do not change along the path.
+  const std::shared_ptr<const Manipulator> manipulator = make_manipulator(m);
   Eigen::VectorXd y = first.y;
   int k = 0, failures = 0, iterations = 0;
   for (auto _ : state) {
     k = (k + 1) % points;
-    InverseEquilibrium problem(m, on_circle(k, points), Wrench::Zero());
+    InverseEquilibrium problem(manipulator, on_circle(k, points), Wrench::Zero());
     NearestObjective previous(y.head<6>(), characteristic_length(m));
     const SolveReport rep = newton->solve(problem, previous, &y);
     failures += !rep.converged();

@@ -13,5 +13,6 @@ ppcm_add_library(ppcm_problems problems include
   src/inverse_program.cpp
   src/equilibrium_shape.cpp
   src/wrench_chart.cpp
+  src/chain_hessian.cpp
 )
 target_link_libraries(ppcm_problems PUBLIC ppcm::core)

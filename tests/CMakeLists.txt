@@ -33,7 +33,7 @@ add_dependencies(ppcm_cli_tests ppcm)
 gtest_discover_tests(ppcm_cli_tests DISCOVERY_TIMEOUT 60)
 
 # The derivatives problems/ hands to the backends, against finite differences.
-add_executable(ppcm_problem_tests test_problem_jacobians.cpp)
+add_executable(ppcm_problem_tests test_problem_jacobians.cpp test_chain_hessian.cpp)
 target_link_libraries(ppcm_problem_tests PRIVATE ppcm::problems GTest::gtest_main)
 gtest_discover_tests(ppcm_problem_tests DISCOVERY_TIMEOUT 60)
 
@@ -147,7 +147,7 @@ gtest_discover_tests(ppcm_fuzz_tests DISCOVERY_TIMEOUT 60)
 # manifold and the sway buckling load; README claims that had no test that
 # could fail (eq. 10 with other radii, the axial stiffness by differences,
 # Newton without K_J).
-add_executable(ppcm_reliability_tests test_stability.cpp test_readme_claims.cpp)
+add_executable(ppcm_reliability_tests test_stability.cpp test_readme_claims.cpp test_analysis_structured.cpp)
 target_link_libraries(ppcm_reliability_tests PRIVATE ppcm::solvers GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(ppcm_reliability_tests PRIVATE PPCM_BINARY="$<TARGET_FILE:ppcm>")
 add_dependencies(ppcm_reliability_tests ppcm)

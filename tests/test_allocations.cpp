@@ -59,5 +59,38 @@ TEST(Allocations, NoneInsideANewtonIteration) {
   }
 }
 
+// The structured backend keeps its workspace across solves: once it fits,
+// a solve allocates only its O(1) bookkeeping (the iteration's vectors, the
+// report's history), as often at n = 80 as at n = 10.
+TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
+  long counts[2];
+  int k = 0;
+  for (const int n : {10, 80}) {
+    Model m = default_model();
+    m.discretization.segments = n;
+    const Inputs u = (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
+    const Wrench load(1, -2, 0.05);
+    const ForwardResult ref = solve_forward(m, u, load, {});
+    ASSERT_TRUE(ref.report.converged()) << ref.report.message;
+    const ForwardEquilibrium problem(m, u, load);
+    auto backend = make_forward_backend("newton");
+    Eigen::VectorXd x = ref.state;
+    x(0) += 1e-3;  // a few iterations to do
+    Eigen::VectorXd start = x;
+    ASSERT_TRUE(backend->solve(problem, &x).converged());  // fits the workspace
+    x = start;
+    const long before = allocations.load();
+    const SolveReport rep = backend->solve(problem, &x);
+    counts[k++] = allocations.load() - before;
+    ASSERT_TRUE(rep.converged()) << rep.message;
+    ASSERT_GT(rep.iterations, 0);
+  }
+  EXPECT_EQ(counts[0], counts[1]);
+  // 5 today: newton_solve's four vectors and the history. A workspace
+  // rebuilt per solve would add at least 10 (ForwardData's 6 buffers, the
+  // 3 limbs' response matrices, the state copy).
+  EXPECT_LE(counts[1], 8) << "allocations in a repeated solve";
+}
+
 }  // namespace
 }  // namespace ppcm

@@ -1,11 +1,15 @@
-// The Ceres backends (`ceres`, `ceres-numeric`) against the reference
-// `newton-dense`: same equilibrium from the same starts, honest failures.
+// The Ceres backends (`ceres`, `ceres-numeric`, and `ceres-sparse`, the
+// expert's set-up) against the reference `newton-dense`: same equilibrium
+// from the same starts, honest failures; and `ceres-sparse` against `ceres`.
 #include <cmath>
 #include <string>
 #include <tuple>
+#include <vector>
 
 #include <Eigen/LU>
 #include <gtest/gtest.h>
+
+#include "test_equilibria.hpp"
 
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/solvers/forward_backend.hpp"
@@ -118,10 +122,11 @@ TEST_P(CeresAgainstNewton, ReachesTheNewtonEquilibrium) {
 
 INSTANTIATE_TEST_SUITE_P(
     BentLoaded, CeresAgainstNewton,
-    ::testing::Combine(::testing::Values("ceres", "ceres-numeric"), ::testing::Bool(),
+    ::testing::Combine(::testing::Values("ceres", "ceres-numeric", "ceres-sparse"), ::testing::Bool(),
                        ::testing::Values(Start::kPerturbed, Start::kArcGuess)),
     [](const auto& info) {
-      return std::string(std::get<0>(info.param) == "ceres" ? "Analytic" : "Numeric") +
+      const std::string& name = std::get<0>(info.param);
+      return std::string(name == "ceres" ? "Analytic" : name == "ceres-sparse" ? "Sparse" : "Numeric") +
              (std::get<1>(info.param) ? "_Axial" : "_Inextensible") +
              (std::get<2>(info.param) == Start::kPerturbed ? "_Perturbed" : "_ArcGuess");
     });
@@ -214,8 +219,86 @@ TEST_P(CeresBackend, RefusesInvalidOptions) {
   EXPECT_FALSE(rep.message.empty());
 }
 
-INSTANTIATE_TEST_SUITE_P(Both, CeresBackend, ::testing::Values("ceres", "ceres-numeric"),
-                         [](const auto& info) { return info.param == "ceres" ? "Analytic" : "Numeric"; });
+INSTANTIATE_TEST_SUITE_P(All, CeresBackend, ::testing::Values("ceres", "ceres-numeric", "ceres-sparse"),
+                         [](const auto& info) {
+                           return info.param == "ceres" ? "Analytic" : info.param == "ceres-sparse" ? "Sparse" : "Numeric";
+                         });
+
+// ---------------------------------------------------------------------------
+// `ceres-sparse` (limb and platform residual blocks, SPARSE_NORMAL_CHOLESKY,
+// the Problem kept) against the paper-like `ceres` (one cost function, DENSE_QR): the
+// same Levenberg-Marquardt on the same residual, so the same equilibrium.
+
+using Equilibrium = test::InputsAndLoad;
+std::vector<Equilibrium> equilibria() { return test::three_bent_equilibria(); }
+
+// Both stop at |r|_inf <= 1e-10. The pose moves with the residual through
+// the pose rows of J^-1, whose inf-norm is below 10 at these equilibria
+// (measured at n = 10 and 20): two answers within 1e-10 of a root lie
+// within 2e-9 of each other in the pose; 1e-8 leaves a factor 5. Another
+// equilibrium would be millimetres away.
+constexpr double kPoseAgreement = 1e-8;
+
+class CeresSparseAgainstCeres : public ::testing::TestWithParam<std::tuple<int, Start>> {};
+
+TEST_P(CeresSparseAgainstCeres, ReachesTheSameEquilibrium) {
+  const auto& [segments, start] = GetParam();
+  const Model m = model_with(segments, false);
+  // One expert backend for all the equilibria: its kept Problem is re-used.
+  const auto expert = make_forward_backend("ceres-sparse");
+  for (const Equilibrium& e : equilibria()) {
+    const ForwardResult ref = solve_forward(m, e.u, e.load, {});
+    ASSERT_TRUE(ref.report.converged()) << ref.report.message;
+    const ForwardEquilibrium p(m, e.u, e.load);
+    const Eigen::VectorXd x0 = start == Start::kPerturbed ? perturbed(p, ref.state) : guess_state(p, ref.state.tail<3>());
+    Eigen::VectorXd x_paper = x0, x = x0;
+    const SolveReport paper = make_forward_backend("ceres")->solve(p, &x_paper);
+    ASSERT_TRUE(paper.converged()) << paper.message;
+    const SolveReport rep = expert->solve(p, &x);
+    ASSERT_TRUE(rep.converged()) << rep.message;
+    EXPECT_EQ(rep.solver, "ceres-sparse");
+    EXPECT_LE(rep.residual_inf, kTolerance);
+    EXPECT_DOUBLE_EQ(rep.residual_inf, residual_inf(p, x));
+    ASSERT_EQ(static_cast<int>(rep.history.size()), rep.iterations);
+    const ForwardLayout& L = p.layout();
+    EXPECT_LT((x.segment<3>(L.pose()) - x_paper.segment<3>(L.pose())).lpNorm<Eigen::Infinity>(), kPoseAgreement);
+    EXPECT_LT((x.segment<3>(L.pose()) - ref.state.segment<3>(L.pose())).lpNorm<Eigen::Infinity>(), kPoseAgreement);
+    // The same damped Gauss-Newton steps, solved another way: the iterations
+    // may differ only where roundoff tips a trust-region decision.
+    EXPECT_LE(std::abs(rep.iterations - paper.iterations), 2) << rep.iterations << " against " << paper.iterations;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Equilibria, CeresSparseAgainstCeres,
+                         ::testing::Combine(::testing::Values(10, 20),
+                                            ::testing::Values(Start::kPerturbed, Start::kArcGuess)),
+                         [](const auto& info) {
+                           return "n" + std::to_string(std::get<0>(info.param)) +
+                                  (std::get<1>(info.param) == Start::kPerturbed ? "_Perturbed" : "_ArcGuess");
+                         });
+
+// The kept Problem is rebuilt when the size changes and otherwise only
+// takes the new start: a sequence of solves of several sizes gives what a
+// fresh backend gives for each (the same arithmetic from the same start).
+TEST(CeresSparse, AKeptBackendAnswersAsAFreshOne) {
+  const auto kept = make_forward_backend("ceres-sparse");
+  const std::vector<Equilibrium> cases = equilibria();
+  int k = 0;
+  for (const int segments : {10, 20, 10, 20}) {
+    const Equilibrium& e = cases[k++ % cases.size()];
+    const Model m = model_with(segments, false);
+    const ForwardEquilibrium p(m, e.u, e.load);
+    const ForwardResult ref = solve_forward(m, e.u, e.load, {});
+    ASSERT_TRUE(ref.report.converged()) << ref.report.message;
+    Eigen::VectorXd x_kept = guess_state(p, ref.state.tail<3>()), x_fresh = x_kept;
+    const SolveReport a = kept->solve(p, &x_kept);
+    const SolveReport b = make_forward_backend("ceres-sparse")->solve(p, &x_fresh);
+    ASSERT_TRUE(a.converged()) << a.message;
+    ASSERT_TRUE(b.converged()) << b.message;
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_LT((x_kept - x_fresh).lpNorm<Eigen::Infinity>(), 1e-12);
+  }
+}
 
 }  // namespace
 }  // namespace ppcm

@@ -4,18 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include "test_equilibria.hpp"
+
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 
 namespace ppcm {
 namespace {
 
-Inputs make_inputs(std::initializer_list<double> v) {
-  Inputs u;
-  int i = 0;
-  for (double x : v) u(i++) = x;
-  return u;
-}
+using test::make_inputs;
 
 Model model_with(int segments, bool axial = false) {
   Model m = default_model();

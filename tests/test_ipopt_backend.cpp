@@ -6,11 +6,16 @@
 // on the test's own thread, one after another.
 #include <gtest/gtest.h>
 
+#include "test_equilibria.hpp"
+
 #include "finite_differences.hpp"
 
 #include <chrono>
 #include <cstdio>
 #include <random>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include <Eigen/LU>
 
@@ -360,6 +365,150 @@ TEST(IpoptBackend, PrintsNothing) {
   ::testing::internal::CaptureStdout();
   ::testing::internal::CaptureStderr();
   make_forward_backend("ipopt")->solve(problem, &x);
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(err, "");
+}
+
+// ---------------------------------------------------------------------------
+// `ipopt-warm`: one TNLP and Ipopt's set-up kept by the backend object
+// (ReOptimizeTNLP, warm_start_same_structure) against `ipopt`, which builds
+// them for every solve. The same interior-point iterations from the same
+// start, so the same answers; only the set-up is saved.
+
+using Equilibrium = test::InputsAndLoad;
+std::vector<Equilibrium> equilibria() { return test::three_bent_equilibria(); }
+
+// Both answers pass |r|_inf <= 1e-10 and come from the same iterations:
+// they differ by the roundoff of MUMPS' factorisations, far below the
+// 2e-9 that the residual tolerance allows in the pose (the pose rows of J^-1
+// are below 10 here). 1e-8: the pose of the other equilibria is
+// millimetres away.
+constexpr double kPoseAgreement = 1e-8;
+
+class IpoptWarmAgainstIpopt : public ::testing::TestWithParam<std::tuple<int, bool>> {};
+
+TEST_P(IpoptWarmAgainstIpopt, ReachesTheSameEquilibrium) {
+  const auto& [segments, perturbed_start] = GetParam();
+  const Model m = model_with(segments, false);
+  const auto warm = make_forward_backend("ipopt-warm");  // kept across the equilibria
+  ASSERT_EQ(warm->name(), "ipopt-warm");
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  for (const Equilibrium& e : equilibria()) {
+    const ForwardEquilibrium problem(m, e.u, e.load);
+    Eigen::VectorXd want;
+    ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, e.u, e.load, &want));
+    Eigen::VectorXd x0 = want;
+    if (perturbed_start) {
+      for (int i = 0; i < x0.size(); ++i) x0(i) += 1e-3 * noise(rng);  // a warm start, wrenches included
+    } else {
+      x0 = guess_state(problem, pose_of(problem, want));  // the arc guess: no wrenches
+    }
+    Eigen::VectorXd x_cold = x0, x = x0;
+    const SolveReport cold = make_forward_backend("ipopt")->solve(problem, &x_cold);
+    ASSERT_TRUE(cold.converged()) << cold.message;
+    const SolveReport rep = warm->solve(problem, &x);
+    ASSERT_TRUE(rep.converged()) << rep.message;
+    EXPECT_EQ(rep.solver, "ipopt-warm");
+    EXPECT_LE(rep.residual_inf, 1e-10);
+    EXPECT_NEAR(forward_residual(problem, x), rep.residual_inf, 1e-15);
+    EXPECT_EQ(rep.iterations, cold.iterations);
+    EXPECT_EQ(static_cast<int>(rep.history.size()), rep.iterations);
+    EXPECT_LT((pose_of(problem, x) - pose_of(problem, x_cold)).lpNorm<Eigen::Infinity>(), kPoseAgreement);
+    EXPECT_LT((pose_of(problem, x) - pose_of(problem, want)).lpNorm<Eigen::Infinity>(), kPoseAgreement);
+    expect_same_equilibrium(problem, x, x_cold, 1e-10);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Equilibria, IpoptWarmAgainstIpopt,
+                         ::testing::Combine(::testing::Values(10, 20), ::testing::Bool()),
+                         [](const auto& info) {
+                           return "n" + std::to_string(std::get<0>(info.param)) +
+                                  (std::get<1>(info.param) ? "_Perturbed" : "_ArcGuess");
+                         });
+
+// Tracking: the inputs and load moved in 12 small steps, each solve from the
+// last answer, with one reused `ipopt-warm` and with a fresh `ipopt` per
+// step (the cold set-up): the same answers at every step. A size change in
+// the middle (n = 10 -> 20 -> 10) makes the kept backend build a new TNLP.
+TEST(IpoptWarm, ASequenceOfNearbySolvesGivesTheAnswersOfFreshColdSolves) {
+  const auto warm = make_forward_backend("ipopt-warm");
+  for (const int segments : {10, 20, 10}) {
+    const Model m = model_with(segments, false);
+    Eigen::VectorXd x_warm, x_cold;
+    ASSERT_NO_FATAL_FAILURE(reference_equilibrium(m, bent_inputs(), bent_load(), &x_warm));
+    x_cold = x_warm;
+    for (int k = 1; k <= 12; ++k) {
+      Inputs u = bent_inputs();
+      u(1) += 0.005 * k;   // psi_1
+      u(2) += 0.001 * k;   // q_2
+      u(5) -= 0.004 * k;   // psi_3
+      const Wrench load = bent_load() + Wrench(-0.05 * k, 0.02 * k, 0.0);
+      const ForwardEquilibrium problem(m, u, load);
+      const SolveReport a = warm->solve(problem, &x_warm);
+      const SolveReport b = make_forward_backend("ipopt")->solve(problem, &x_cold);
+      ASSERT_TRUE(a.converged()) << "n = " << segments << ", step " << k << ": " << a.message;
+      ASSERT_TRUE(b.converged()) << "n = " << segments << ", step " << k << ": " << b.message;
+      EXPECT_EQ(a.iterations, b.iterations) << "step " << k;
+      EXPECT_LE(a.residual_inf, 1e-10);
+      EXPECT_LT((pose_of(problem, x_warm) - pose_of(problem, x_cold)).lpNorm<Eigen::Infinity>(), kPoseAgreement)
+          << "step " << k;
+      // Keep the two chains on one start, so that each step compares like with like.
+      x_cold = x_warm;
+    }
+  }
+}
+
+// The singular closure at home takes the second run (least-norm tip
+// wrenches, constraint regularisation on): with the kept TNLP and options
+// changed between the runs, the same answer as `ipopt`.
+TEST(IpoptWarm, SharesAnAxialLoadAtHomeAsIpoptDoes) {
+  const Model m = default_model();
+  const Inputs home = (Inputs() << -0.04, 0.0, 0.0, 0.0, 0.04, 0.0).finished();
+  const Wrench load(0.0, -3.0, 0.01);
+  ForwardSolveOptions opt;
+  opt.solver = "ipopt";
+  const ForwardResult cold = solve_forward(m, home, load, opt);
+  opt.solver = "ipopt-warm";
+  const ForwardResult warm = solve_forward(m, home, load, opt);
+  ASSERT_TRUE(cold.report.converged()) << cold.report.message;
+  ASSERT_TRUE(warm.report.converged()) << warm.report.message;
+  const ForwardEquilibrium problem(m, home, load);
+  EXPECT_LT((pose_of(problem, warm.state) - pose_of(problem, cold.state)).lpNorm<Eigen::Infinity>(), 1e-9);
+  // The least-norm wrenches to 1e-9 N, as SharesAnAxialLoadAtHomeByLeastNorm.
+  EXPECT_LT((wrenches(problem, warm.state) - wrenches(problem, cold.state)).lpNorm<Eigen::Infinity>(), 1e-9);
+
+  // One solve from the straight state, which ends in the second run: the
+  // first solve of the kept backend (OptimizeTNLP) and the next ones
+  // (ReOptimizeTNLP) answer as `ipopt`.
+  const Eigen::VectorXd straight = problem.straight_state(Pose(0.0, 0.25, 0.0));
+  Eigen::VectorXd x_cold = straight;
+  const SolveReport rc = make_forward_backend("ipopt")->solve(problem, &x_cold);
+  ASSERT_TRUE(rc.converged()) << rc.message;
+  EXPECT_NE(rc.message.find("least-norm"), std::string::npos) << rc.message;
+  const auto kept = make_forward_backend("ipopt-warm");
+  for (int k = 0; k < 3; ++k) {
+    Eigen::VectorXd x = straight;
+    const SolveReport rw = kept->solve(problem, &x);
+    ASSERT_TRUE(rw.converged()) << rw.message;
+    EXPECT_NE(rw.message.find("least-norm"), std::string::npos) << rw.message;
+    EXPECT_EQ(rw.iterations, rc.iterations);
+    EXPECT_LT((x - x_cold).lpNorm<Eigen::Infinity>(), 1e-9);
+  }
+}
+
+TEST(IpoptWarm, PrintsNothing) {
+  const Model m = default_model();
+  const ForwardEquilibrium problem(m, bent_inputs(), bent_load());
+  const auto warm = make_forward_backend("ipopt-warm");
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
+  for (int k = 0; k < 2; ++k) {  // OptimizeTNLP, then ReOptimizeTNLP
+    Eigen::VectorXd x = guess_state(problem, Pose(0.0, 0.22, 0.1));
+    warm->solve(problem, &x);
+  }
   const std::string out = ::testing::internal::GetCapturedStdout();
   const std::string err = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(out, "");

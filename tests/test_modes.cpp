@@ -13,6 +13,8 @@
 #include <Eigen/SVD>
 #include <gtest/gtest.h>
 
+#include "test_equilibria.hpp"
+
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/modes.hpp"
@@ -20,12 +22,7 @@
 namespace ppcm {
 namespace {
 
-Inputs make_inputs(std::initializer_list<double> v) {
-  Inputs u;
-  int i = 0;
-  for (double x : v) u(i++) = x;
-  return u;
-}
+using test::make_inputs;
 
 // Mirror-symmetric about the y axis (limb 1 <-> limb 3 with q, psi -> -q,
 // -psi maps the inputs onto themselves), the outer strips leaning inwards

@@ -17,6 +17,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
+
+#include "test_equilibria.hpp"
 #include <nlohmann/json.hpp>
 
 #include "ppcm/core/configuration.hpp"
@@ -90,12 +92,7 @@ TEST(DifferentialDrive, TheToolUsesTheModelFilesRadii) {
 
 // --- stiffness with axial compliance ---------------------------------------
 
-Inputs make_inputs(std::initializer_list<double> v) {
-  Inputs u;
-  int i = 0;
-  for (double x : v) u(i++) = x;
-  return u;
-}
+using test::make_inputs;
 
 struct Loaded {
   Inputs u;

@@ -9,22 +9,68 @@ using se2::perp;
 using se2::SE2;
 using se2::Vec2;
 
+namespace {
+
+// sin a and 1 - cos a. A strip's joints bend by a few hundredths of a
+// radian each, so most angles take the Taylor series (|a| <= 0.5: the first
+// omitted terms, a^17/17! and a^18/18!, are below 1e-20, under half an ulp);
+// it is cheaper than libm's sincos and gives 1 - cos a with no
+// cancellation. Larger angles (the revolute input) go to libm.
+inline void small_angle_sin_omc(double a, double* sin_a, double* one_minus_cos_a) {
+  if (std::abs(a) <= 0.5) {
+    const double x2 = a * a;
+    *sin_a = a * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880 +
+             x2 * (-1.0 / 39916800 + x2 * (1.0 / 6227020800.0 + x2 * (-1.0 / 1307674368000.0))))))));
+    *one_minus_cos_a = x2 * (0.5 + x2 * (-1.0 / 24 + x2 * (1.0 / 720 + x2 * (-1.0 / 40320 + x2 * (1.0 / 3628800 +
+                       x2 * (-1.0 / 479001600.0 + x2 * (1.0 / 87178291200.0 + x2 * (-1.0 / 20922789888000.0))))))));
+    return;
+  }
+  const double s = std::sin(a), c = std::cos(a);
+  *sin_a = s;
+  *one_minus_cos_a = c > 0.0 ? s * s / (1.0 + c) : 1.0 - c;
+}
+
+}  // namespace
+
 void limb_forward_kinematics(const LimbChain& chain, const Eigen::Ref<const Eigen::VectorXd>& joints,
                              LimbKinematics* out) {
+  // The product G = exp(zeta_1 theta_1) ... exp(zeta_i theta_i) is kept as
+  // (t, angle) and the cosine and sine of its angle, updated by one rotation
+  // product per joint: one sincos per joint (the joint's own), where the
+  // generic se2::compose(G, se2::exp(.)) took four, and none for the small
+  // angles of the strip's joints (small_angle_sin_omc). The rotation product
+  // drifts from (cos, sin) of the summed angle by about sqrt(i) round-offs,
+  // 1e-15 at thousands of joints.
   const int m = chain.num_joints();
-  SE2 G;  // product of the exponentials of the joints before i
-  double c = 1.0, s = 0.0;
+  Vec2 t = Vec2::Zero();
+  double angle = 0.0, c = 1.0, s = 0.0;
   for (int i = 0; i < m; ++i) {
     const se2::Tangent& z = chain.twists[i];
     // Ad(G) zeta = (R v + omega (t_y, -t_x), omega)
-    out->spatial_jacobian(0, i) = c * z(0) - s * z(1) + z(2) * G.t.y();
-    out->spatial_jacobian(1, i) = s * z(0) + c * z(1) - z(2) * G.t.x();
+    out->spatial_jacobian(0, i) = c * z(0) - s * z(1) + z(2) * t.y();
+    out->spatial_jacobian(1, i) = s * z(0) + c * z(1) - z(2) * t.x();
     out->spatial_jacobian(2, i) = z(2);
-    G = se2::compose(G, se2::exp(z * joints(i)));
-    c = std::cos(G.angle);
-    s = std::sin(G.angle);
+    const double th = joints(i);
+    Vec2 d;  // translation of exp(zeta theta) = V(omega theta) v theta
+    if (z(2) == 0.0) {
+      d = z.head<2>() * th;
+    } else {
+      const double a = z(2) * th;
+      double sa, omc;  // sin a and 1 - cos a, the latter without cancellation
+      small_angle_sin_omc(a, &sa, &omc);
+      const double ca = 1.0 - omc;
+      d = Vec2(sa * z(0) - omc * z(1), omc * z(0) + sa * z(1)) / z(2);
+      const double cn = c * ca - s * sa, sn = s * ca + c * sa;
+      t += Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y());
+      angle += a;
+      c = cn;
+      s = sn;
+      continue;
+    }
+    t += Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y());
   }
-  out->tip = se2::compose(G, chain.tip_reference);
+  const SE2& tr = chain.tip_reference;
+  out->tip = {t + Vec2(c * tr.t.x() - s * tr.t.y(), s * tr.t.x() + c * tr.t.y()), angle + tr.angle};
 }
 
 void limb_wrench_jacobian(const LimbKinematics& kin, const Eigen::Vector3d& F,

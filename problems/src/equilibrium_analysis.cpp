@@ -1,8 +1,10 @@
 #include "ppcm/problems/equilibrium_analysis.hpp"
 
+#include "ppcm/problems/chain_hessian.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -18,8 +20,8 @@ namespace {
 constexpr double kRankTolerance = 1e-10;
 }  // namespace
 
-EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
-                                        const Eigen::Matrix<double, 9, 1>& lambda) {
+EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
+                                              const Eigen::Matrix<double, 9, 1>& lambda) {
   using Eigen::MatrixXd;
   EquilibriumAnalysis out;
   EnergyData d = problem.make_data();
@@ -101,9 +103,192 @@ EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const 
   return out;
 }
 
-EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x) {
+namespace {
+
+// One limb's tip-held problem at a shift s: the LDL^T of H - s I, X = (H -
+// s I)^-1 A^T and M = A X. The number of eigenvalues of Z^T H Z below s
+// (Z orthonormal, so Z^T (H - s I) Z = Z^T H Z - s I) is
+//   neg(H - s I) + pos(M) - 3.
+struct LimbPencil {
+  const Eigen::Matrix<double, 3, Eigen::Dynamic>* A = nullptr;
+  SemiseparableMatrix H;
+  SemiseparableLdlt ldlt;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> X;
+  Eigen::Matrix3d M;
+  Eigen::Vector3d M_eigenvalues;
+  double scale = 0;  // ||H||_F: bounds every eigenvalue
+  double shift = 0;  // of the last successful evaluate
+  int count = 0;     // eigenvalues of Z^T H Z below shift
+
+  bool evaluate(double s) {
+    if (!ldlt.factorize(H, s)) return false;
+    X = A->transpose();
+    for (int c = 0; c < 3; ++c) ldlt.solve_in_place(X.col(c));
+    M = *A * X;
+    M = 0.5 * (M + M.transpose()).eval();
+    M_eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
+    if (!M_eigenvalues.allFinite()) return false;
+    count = ldlt.negative_pivots() + static_cast<int>((M_eigenvalues.array() > 0).count()) - 3;
+    shift = s;
+    return count >= 0;
+  }
+  // A shift where the factor is round-off is moved a little (bisection and
+  // certification only need some shift near s).
+  bool evaluate_near(double s, double step) {
+    for (int k = 0; k < 4; ++k)
+      if (evaluate(s + k * step)) return true;
+    return false;
+  }
+  // Rayleigh quotient of x (in null(A)) under H.
+  double rayleigh(const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const {
+    H.multiply(x, Hx);
+    return x.dot(Hx) / x.squaredNorm();
+  }
+};
+
+// The smallest eigenvalue of Z^T H Z, known to lie in (lo, hi] (count(lo) =
+// 0, count(hi) = c_hi >= 1), to the tolerance 1e-10 |lambda| + floor (floor
+// ~ 1e-14 ||H||_F: with axial springs ||H|| is 1e7 times the eigenvalues that
+// matter, so a tolerance relative to ||H|| alone would be far too coarse). Bisection until
+// it is alone in the bracket and the bracket is narrow, then inverse
+// iteration on the KKT system at the shift lo (below it, so it converges to
+// it), certified by counts at rho -+ tol; bisection to tol where that fails.
+constexpr double kMarginRelativeTolerance = 1e-10;
+
+bool smallest_tip_held_eigenvalue(LimbPencil& p, double lo, double hi, int c_hi, double floor, double* lambda) {
+  const int n = p.H.size();
+  bool polished = false;
+  auto tolerance = [&](double v) { return kMarginRelativeTolerance * std::abs(v) + floor; };
+  for (int it = 0; it < 400 && hi - lo > tolerance(std::min(std::abs(lo), std::abs(hi))); ++it) {
+    if (!polished && c_hi == 1 && hi - lo <= 1e-3 * (std::abs(lo) + std::abs(hi)) + 1e3 * floor) {
+      polished = true;  // once: if it fails, bisection goes on
+      if (p.evaluate(lo)) {
+        Eigen::VectorXd x(n), y(n), Hy(n);
+        for (int i = 0; i < n; ++i) x(i) = 1.0 + 0.5 * std::sin(1.7 * i + 0.3);
+        double rho = hi, previous = std::numeric_limits<double>::infinity();
+        for (int k = 0; k < 60; ++k) {
+          y = x;
+          p.ldlt.solve_in_place(y);
+          const Eigen::Vector3d mu = p.M.ldlt().solve(*p.A * y);
+          y.noalias() -= p.X * mu;  // now A y = 0
+          x = y / y.norm();
+          rho = p.rayleigh(x, Hy);
+          if (std::abs(rho - previous) <= 1e-3 * tolerance(rho)) break;
+          previous = rho;
+        }
+        const double tol = tolerance(rho);
+        if (std::isfinite(rho) && p.evaluate_near(rho - tol, -0.1 * tol) && p.count == 0 &&
+            p.evaluate_near(rho + tol, 0.1 * tol) && p.count >= 1) {
+          *lambda = rho;
+          return true;
+        }
+      }
+    }
+    const double mid = 0.5 * (lo + hi);
+    if (!p.evaluate_near(mid, 1e-3 * (hi - lo))) return false;
+    if (p.count == 0) {
+      lo = p.shift;
+    } else {
+      hi = p.shift;
+      c_hi = p.count;
+    }
+  }
+  *lambda = 0.5 * (lo + hi);
+  return hi - lo <= tolerance(std::min(std::abs(lo), std::abs(hi)));
+}
+
+// Relative threshold on sigma_min(A_theta_j) / sigma_max below which the
+// structured path leaves a limb to the dense QR: far above kRankTolerance,
+// so that both agree on the rank (|R_33| / |R_11| >= sigma_3 / sigma_1 for a
+// pivoted QR), and sigma^2 from the Gram matrix is still accurate there.
+constexpr double kStructuredRankRatio = 1e-6;
+
+bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
+                        const Eigen::Matrix<double, 9, 1>& lambda, EquilibriumAnalysis* out) {
+  const int np = problem.layout().np;
+  if (np <= 3) return false;  // no tip-held motion: the dense code's trivial case
+  // The data evaluate_constraints needs, without make_data's m x m scratch.
+  EnergyData d;
+  const int m = problem.chain(0).num_joints();
+  for (int j = 0; j < kNumLimbs; ++j) {
+    d.joints[j].resize(m);
+    d.kin[j].resize(m);
+    d.A_theta[j].resize(3, np);
+  }
+  d.tip_jacobian.resize(2, m);
+  problem.evaluate_constraints(x, nullptr, d);
+
+  std::array<LimbPencil, kNumLimbs> limbs;
+  Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);  // W = I
+  for (int j = 0; j < kNumLimbs; ++j) {
+    LimbPencil& p = limbs[j];
+    p.A = &d.A_theta[j];
+    const Eigen::Matrix3d gram = d.A_theta[j] * d.A_theta[j].transpose();
+    const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
+    if (!(ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2))) return false;
+    limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), problem.chain(j).passive_stiffness, 1.0, &p.H);
+    p.ldlt.resize(np, p.H.rank());
+    p.X.resize(np, 3);
+    p.scale = p.H.frobenius_norm();
+    if (!(p.scale > 0) || !p.evaluate(0.0)) return false;
+    // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
+    // its energy is dw^T A_pose^T M^-1 A_pose dw.
+    if (!(p.M_eigenvalues.cwiseAbs().minCoeff() > kRankTolerance * p.M_eigenvalues.cwiseAbs().maxCoeff())) return false;
+    S += d.A_pose[j].transpose() * p.M.ldlt().solve(d.A_pose[j]);
+  }
+  S = 0.5 * (S + S.transpose()).eval();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);
+  const Eigen::Vector3d ev = eig.eigenvalues();
+  double margin = ev(0);
+
+  for (int j = 0; j < kNumLimbs; ++j) {
+    LimbPencil& p = limbs[j];
+    // Neutral where an eigenvalue lies within tau of 0: tau >= 1e-10 max|eigenvalue|,
+    // so outside [-tau, tau] the dense test (1e-10 relative) says regular too.
+    const double tau = kRankTolerance * p.scale, floor = 1e-14 * p.scale;
+    const double t = std::max(margin, 2 * tau);
+    if (!p.evaluate_near(t, floor)) return false;
+    if (p.count == 0) continue;  // every eigenvalue >= t: neither neutral nor the margin
+    double lowest = 0;
+    if (!smallest_tip_held_eigenvalue(p, -1.01 * p.scale, p.shift, p.count, floor, &lowest)) return false;
+    margin = std::min(margin, lowest);
+    if (lowest <= tau) {
+      int below = 0, above = 0;
+      if (!p.evaluate(-tau)) return false;
+      below = p.count;
+      if (!p.evaluate(tau)) return false;
+      above = p.count;
+      if (below != above) return false;
+    }
+  }
+
+  out->platform_freedom = 3;
+  out->wrenches_unique = true;
+  out->stability_margin = margin;
+  out->stable = margin > 0;
+  if (ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
+    out->compliance = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+    out->stiffness = S;
+  }
+  out->structured = true;
+  return true;
+}
+
+}  // namespace
+
+EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
+                                        const Eigen::Matrix<double, 9, 1>& lambda, AnalysisMethod method) {
+  if (method == AnalysisMethod::kAutomatic) {
+    EquilibriumAnalysis out;
+    if (analyze_structured(problem, x, lambda, &out)) return out;
+  }
+  return analyze_equilibrium_dense(problem, x, lambda);
+}
+
+EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x,
+                                          AnalysisMethod method) {
   EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
-  return analyze_equilibrium(energy, energy_variables(problem, x), tip_multipliers(problem, x));
+  return analyze_equilibrium(energy, energy_variables(problem, x), tip_multipliers(problem, x), method);
 }
 
 EquilibriumAnalysis analyze_inverse_point(const InverseEquilibrium& problem, const Eigen::VectorXd& y) {

@@ -36,10 +36,8 @@ ForwardData ForwardEquilibrium::make_data() const {
     d.joints[j].resize(m);
     d.kin[j].resize(m);
   }
-  d.K_J.resize(m, m);
-  d.inverse_x.resize(layout_.size());
-  d.inverse_J_x.resize(layout_.size(), layout_.size());
-  d.inverse_J_u.resize(layout_.size(), 6);
+  // K_J and the inverse's blocks are sized where first needed: a forward
+  // residual never uses them, and at n = 640 they would be 30 MB.
   return d;
 }
 
@@ -94,7 +92,11 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
       residual->segment(L.joint_row(j), np) =
           chain.passive_stiffness.cwiseProduct(x.segment(L.theta(j), np)) - Jp.transpose() * F;
     }
-    if (jacobian || input_jacobian) limb_wrench_jacobian(d.kin[j], F, d.K_J);
+    if (jacobian || input_jacobian) {
+      const int m = chain.num_joints();
+      if (d.K_J.rows() != m) d.K_J.resize(m, m);  // once per workspace
+      limb_wrench_jacobian(d.kin[j], F, d.K_J);
+    }
     if (jacobian) {
       auto& Jm = *jacobian;
       Jm.block(L.closure_row(j), L.theta(j), 3, np) = d.J_closure_tip[j] * Jp;

@@ -31,6 +31,16 @@ Eigen::VectorXd InverseEquilibrium::pack(const Inputs& u, const Eigen::VectorXd&
   return y;
 }
 
+ForwardData InverseEquilibrium::make_data() const {
+  ForwardData d = forward_.make_data();
+  const int n = forward_.layout().size(), m = forward_.chain(0).num_joints();
+  d.K_J.resize(m, m);
+  d.inverse_x.resize(n);
+  d.inverse_J_x.resize(n, n);
+  d.inverse_J_u.resize(n, 6);
+  return d;
+}
+
 bool InverseEquilibrium::evaluate(const Eigen::VectorXd& y, Eigen::VectorXd* c, Eigen::MatrixXd* J,
                                   ForwardData& data) const {
   // The forward layout is (theta, F, pose) and the inverse one (u, theta, F):

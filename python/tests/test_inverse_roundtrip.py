@@ -40,5 +40,8 @@ def test_roundtrip(request_):
     again = ppcm.forward(r["inputs"], e["load"], check=True)
     np.testing.assert_allclose(again["pose"], e["pose"], rtol=0, atol=1e-8)
     if options["objective"] == "target-stiffness":
-        assert r["target_symmetrized"] is True
+        # The flag says whether the given target had to be symmetrized:
+        # whether the printed stiffness is asymmetric, if only by round-off.
+        K = np.array(e["stiffness"])
+        assert r["target_symmetrized"] is bool(np.any(K != K.T))
         assert np.all(r["target_relative_errors"] < 1e-2)  # met at 1 %

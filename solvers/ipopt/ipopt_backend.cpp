@@ -29,7 +29,7 @@ class EnergyTnlp final : public Ipopt::TNLP {
  public:
   EnergyTnlp(const EnergyEquilibrium& problem, const Eigen::VectorXd& x0, const Multipliers& lambda0,
              int max_iterations, const Deadline& deadline)
-      : problem_(problem),
+      : problem_(&problem),
         layout_(problem.layout()),
         data_(problem.make_data()),
         x0_(x0),
@@ -42,6 +42,22 @@ class EnergyTnlp final : public Ipopt::TNLP {
         deadline_(deadline) {
     history_.reserve(max_iterations + 1);
   }
+
+  // For another solve of a problem of the same size (the same sparsity):
+  // what ReOptimizeTNLP needs, the same TNLP object. Forgets the last run.
+  void rebind(const EnergyEquilibrium& problem, const Eigen::VectorXd& x0, const Multipliers& lambda0,
+              int max_iterations, const Deadline& deadline) {
+    problem_ = &problem;
+    data_ = problem.make_data();
+    x0_ = x0;
+    lambda0_ = lambda0;
+    kinematics_valid_ = false;
+    deadline_ = deadline;
+    history_.clear();
+    history_.reserve(max_iterations + 1);
+    has_solution_ = false;
+  }
+  int np() const { return layout_.np; }
 
   // After OptimizeTNLP: the last iterate Ipopt handed back (ppcm's signs).
   bool has_solution() const { return has_solution_; }
@@ -82,13 +98,13 @@ class EnergyTnlp final : public Ipopt::TNLP {
 
   bool eval_f(Index n, const Number* x, bool, Number& f) override {
     load(n, x);
-    f = problem_.energy(x_);
+    f = problem_->energy(x_);
     return std::isfinite(f);
   }
 
   bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
     load(n, x);
-    problem_.energy_gradient(x_, &gradient_);
+    problem_->energy_gradient(x_, &gradient_);
     Eigen::Map<Eigen::VectorXd>(grad, n) = gradient_;
     return gradient_.allFinite();
   }
@@ -141,11 +157,11 @@ class EnergyTnlp final : public Ipopt::TNLP {
     const Multipliers lambda = -Eigen::Map<const Multipliers>(lambda_ipopt, m);
     Index k = 0;
     for (int j = 0; j < kNumLimbs; ++j) {
-      problem_.hessian_limb_block(j, lambda.segment<3>(3 * j), sigma, data_, limb_hessian_);
+      problem_->hessian_limb_block(j, lambda.segment<3>(3 * j), sigma, data_, limb_hessian_);
       for (int r = 0; r < np; ++r)
         for (int c = 0; c <= r; ++c) values[k++] = limb_hessian_(r, c);
     }
-    const Eigen::Matrix3d pose_hessian = problem_.hessian_pose_block(x_, lambda);
+    const Eigen::Matrix3d pose_hessian = problem_->hessian_pose_block(x_, lambda);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c <= r; ++c) values[k++] = pose_hessian(r, c);
     return limb_hessian_.allFinite() && pose_hessian.allFinite();
@@ -188,16 +204,16 @@ class EnergyTnlp final : public Ipopt::TNLP {
   // them (Ipopt asks for g, its Jacobian and the Hessian at the same x).
   bool update_kinematics() {
     if (kinematics_valid_ && kinematics_x_ == x_) return true;
-    kinematics_valid_ = problem_.evaluate_constraints(x_, &c_, data_);
+    kinematics_valid_ = problem_->evaluate_constraints(x_, &c_, data_);
     kinematics_x_ = x_;
     return kinematics_valid_;
   }
 
-  const EnergyEquilibrium& problem_;
+  const EnergyEquilibrium* problem_;
   const EnergyLayout layout_;
   EnergyData data_;
-  const Eigen::VectorXd x0_;
-  const Multipliers lambda0_;
+  Eigen::VectorXd x0_;
+  Multipliers lambda0_;
   Eigen::VectorXd x_;             // the point of the current callback
   Eigen::VectorXd kinematics_x_;  // the point data_ and c_ belong to
   bool kinematics_valid_ = false;
@@ -249,8 +265,8 @@ ClosureSingularity closure_singularity(const EnergyEquilibrium& energy, const Ei
 
 class IpoptBackend final : public ForwardBackend {
  public:
-  explicit IpoptBackend(const ForwardBackendOptions& o) : options_(o) {}
-  std::string name() const override { return "ipopt"; }
+  IpoptBackend(const ForwardBackendOptions& o, const IpoptForwardConfig& config) : options_(o), config_(config) {}
+  std::string name() const override { return config_.name.empty() ? "ipopt" : config_.name; }
 
   // Two runs where the closure is singular at the answer. Near parallel
   // straight strips the multipliers are not determined (docs/model.md §14), and
@@ -281,21 +297,21 @@ class IpoptBackend final : public ForwardBackend {
     // buckling load), the very thing to avoid.
     Run run = optimize(energy, energy_variables(problem, *x), tip_multipliers(problem, *x), 0.0,
                        options_.max_iterations, &rep);
-    if (!run.tnlp->has_solution()) {
+    if (!run.has_solution) {
       os << "Ipopt ended with " << ipopt_detail::status_name(run.status) << " before returning an iterate";
       return finish(ipopt_detail::failure_status(run.status), os.str());
     }
-    rep.residual_inf = forward_residual(problem, *run.tnlp, x);
+    rep.residual_inf = forward_residual(problem, run, x);
 
     bool least_norm = false;
     if (run.succeeded()) {
-      const ClosureSingularity closure = closure_singularity(energy, run.tnlp->solution());
+      const ClosureSingularity closure = closure_singularity(energy, run.x);
       if (closure.singular) {
         const double delta_c = std::pow(10 * kSingularClosure * closure.largest_singular_value, 2);
-        Run second = optimize(energy, run.tnlp->solution(), closure.least_norm_multipliers, delta_c,
+        Run second = optimize(energy, run.x, closure.least_norm_multipliers, delta_c,
                               std::min(options_.max_iterations, kMaxSecondRunIterations), &rep);
         Eigen::VectorXd x2;
-        const double r2 = second.tnlp->has_solution() ? forward_residual(problem, *second.tnlp, &x2) : HUGE_VAL;
+        const double r2 = second.has_solution ? forward_residual(problem, second, &x2) : HUGE_VAL;
         if (second.succeeded() && r2 <= options_.residual_tolerance) {
           x->swap(x2);
           rep.residual_inf = r2;
@@ -328,7 +344,10 @@ class IpoptBackend final : public ForwardBackend {
  private:
   struct Run {
     Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
-    Ipopt::SmartPtr<EnergyTnlp> tnlp;
+    // The last iterate Ipopt handed back (ppcm's signs), if any.
+    bool has_solution = false;
+    Eigen::VectorXd x;
+    Multipliers lambda = Multipliers::Zero();
     // Solved_To_Acceptable_Level counts: the forward residual decides.
     bool succeeded() const { return ipopt_detail::succeeded(status); }
   };
@@ -342,22 +361,44 @@ class IpoptBackend final : public ForwardBackend {
     o.SetStringValue("perturb_always_cd", delta_c > 0 ? "yes" : "no");
     if (delta_c > 0) o.SetNumericValue("jacobian_regularization_value", delta_c);
     Run run;
-    run.tnlp = new EnergyTnlp(energy, x0, lambda0, max_iterations, options_.deadline);
-    run.status = ipopt_detail::optimize_serialised(*app_, Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(run.tnlp)));
+    // warm_start: the same TNLP again where the size is unchanged, and
+    // Ipopt told so (warm_start_same_structure), so that ReOptimizeTNLP keeps
+    // its NLP adapter, algorithm objects and MUMPS' symbolic analysis.
+    const bool same_structure = config_.warm_start && Ipopt::IsValid(tnlp_) && tnlp_->np() == energy.layout().np;
+    if (same_structure) {
+      tnlp_->rebind(energy, x0, lambda0, max_iterations, options_.deadline);
+    } else {
+      tnlp_ = new EnergyTnlp(energy, x0, lambda0, max_iterations, options_.deadline);
+    }
+    const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(Ipopt::GetRawPtr(tnlp_));
+    if (config_.warm_start) {
+      o.SetStringValue("warm_start_same_structure", same_structure ? "yes" : "no");
+      run.status = same_structure ? ipopt_detail::reoptimize_serialised(*app_, tnlp)
+                                  : ipopt_detail::optimize_serialised(*app_, tnlp);
+    } else {
+      run.status = ipopt_detail::optimize_serialised(*app_, tnlp);
+    }
+    const EnergyTnlp& t = *tnlp_;
+    run.has_solution = t.has_solution();
+    if (run.has_solution) {
+      run.x = t.solution();
+      run.lambda = t.solution_multipliers();
+    }
     const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
     const int done = rep->iterations;
-    for (IterationRecord rec : run.tnlp->history()) {
+    for (IterationRecord rec : t.history()) {
       rec.iteration += done;
       rep->history.push_back(rec);
     }
-    rep->iterations += Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(run.tnlp->history().size());
+    rep->iterations += Ipopt::IsValid(stats) ? stats->IterationCount() : static_cast<int>(t.history().size());
+    if (!config_.warm_start) tnlp_ = nullptr;  // one TNLP per run, as before
     return run;
   }
 
   // The forward state of the run's last iterate and its forward residual
   // |r|_inf, the judge of every backend (infinite where it cannot be evaluated).
-  static double forward_residual(const ForwardEquilibrium& problem, const EnergyTnlp& tnlp, Eigen::VectorXd* state) {
-    *state = forward_state(problem, tnlp.solution(), tnlp.solution_multipliers());
+  static double forward_residual(const ForwardEquilibrium& problem, const Run& run, Eigen::VectorXd* state) {
+    *state = forward_state(problem, run.x, run.lambda);
     ForwardData data = problem.make_data();
     Eigen::VectorXd r;
     if (!problem.evaluate(*state, &r, nullptr, data) || !r.allFinite()) return HUGE_VAL;
@@ -384,19 +425,38 @@ class IpoptBackend final : public ForwardBackend {
               o.SetStringValue("warm_start_init_point", "yes") &&
               // delta_c = jacobian_regularization_value, fixed (see solve).
               o.SetNumericValue("jacobian_regularization_exponent", 0.0);
+    // MUMPS' working space beyond its estimate (Ipopt's default 1000 %: it
+    // allocates and touches eleven times the estimate at every
+    // factorisation; Ipopt doubles it again where MUMPS runs short).
+    if (config_.mumps_mem_percent > 0) ok = ok && o.SetIntegerValue("mumps_mem_percent", config_.mumps_mem_percent);
     ok = ok && ipopt_detail::initialize_without_option_file(*app_);
     if (!ok) app_ = nullptr;
     return ok;
   }
 
   ForwardBackendOptions options_;
+  IpoptForwardConfig config_;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
+  Ipopt::SmartPtr<EnergyTnlp> tnlp_;  // kept between solves with warm_start
 };
 
 }  // namespace
 
 std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options) {
-  return std::make_unique<IpoptBackend>(options);
+  return std::make_unique<IpoptBackend>(options, IpoptForwardConfig{});
+}
+
+IpoptForwardConfig ipopt_warm_forward_config() {
+  IpoptForwardConfig c;
+  c.warm_start = true;
+  c.mumps_mem_percent = 10;
+  c.name = "ipopt-warm";
+  return c;
+}
+
+std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options,
+                                                   const IpoptForwardConfig& config) {
+  return std::make_unique<IpoptBackend>(options, config);
 }
 
 }  // namespace ppcm

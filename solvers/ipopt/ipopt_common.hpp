@@ -51,11 +51,22 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> configured_application(SetOptions&& set
 // OptimizeTNLP, one at a time in the process: Debian's Ipopt factorises with
 // MUMPS, which keeps global state. The mutex is a function-local static of an
 // inline function, hence one for every backend in the program.
+inline std::mutex& ipopt_mutex() {
+  static std::mutex m;
+  return m;
+}
 inline Ipopt::ApplicationReturnStatus optimize_serialised(Ipopt::IpoptApplication& app,
                                                           const Ipopt::SmartPtr<Ipopt::TNLP>& tnlp) {
-  static std::mutex ipopt_mutex;
-  std::lock_guard<std::mutex> lock(ipopt_mutex);
+  std::lock_guard<std::mutex> lock(ipopt_mutex());
   return app.OptimizeTNLP(tnlp);
+}
+
+// ReOptimizeTNLP under the same lock: the TNLP is the one of the
+// application's last OptimizeTNLP, its structure unchanged.
+inline Ipopt::ApplicationReturnStatus reoptimize_serialised(Ipopt::IpoptApplication& app,
+                                                            const Ipopt::SmartPtr<Ipopt::TNLP>& tnlp) {
+  std::lock_guard<std::mutex> lock(ipopt_mutex());
+  return app.ReOptimizeTNLP(tnlp);
 }
 
 // A bound Ipopt does not see (beyond nlp_lower/upper_bound_inf = -/+1e19).

@@ -31,9 +31,10 @@ class InverseNewton final : public InverseBackend {
 
   ForwardData data_;
   std::array<LimbElimination, kNumLimbs> elim_;
-  std::array<Eigen::Matrix<double, Eigen::Dynamic, 3>, kNumLimbs> X_;  // T^-1 J_p^T
-  std::array<Eigen::Matrix<double, Eigen::Dynamic, 2>, kNumLimbs> U_;  // T^-1 K_J,pa
-  std::array<Eigen::VectorXd, kNumLimbs> Y_;                           // T^-1 r_theta
+  // Per limb, T^-1 [J_p^T, K_J,pa, r_theta] (T = K_p - K_J): the joints'
+  // response to dF (3 columns), to du_j (2) and to the residual (1), all
+  // in one substitution pass (row-major: the pass runs down the rows).
+  std::array<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>, kNumLimbs> response_;
   EquilibratedSolve<Eigen::Matrix<double, 27, 27>> kkt_solve_;
 };
 
@@ -51,17 +52,19 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref,
     const auto Jp = Js.rightCols(np);
     elim_[j].prepare(problem.forward().chain(j), data_.kin[j], F);
     // Joint rows: T dtheta - J_p^T dF - K_J,pa du_j = -r_theta
-    X_[j] = Jp.transpose();
-    for (int c = 0; c < 3; ++c) elim_[j].solve(X_[j].col(c));
-    U_[j] = elim_[j].input_coupling();
-    for (int c = 0; c < 2; ++c) elim_[j].solve(U_[j].col(c));
-    Y_[j] = r.segment(FL.joint_row(j), np);
-    elim_[j].solve(Y_[j]);
+    auto& R = response_[j];
+    R.resize(np, 6);  // no allocation once sized
+    R.leftCols<3>() = Jp.transpose();
+    elim_[j].input_coupling(R.middleCols<2>(3));
+    R.col(5) = r.segment(FL.joint_row(j), np);
+    elim_[j].solve(R);
     // Closure rows: Ctheta dtheta + C_u du_j = -r_c, dtheta = X dF + U du_j - Y.
+    // lazyProduct: 3 x np by np x 6 is too small for GEMM's packing.
+    const Eigen::Matrix<double, 3, 6> JpR = Jp.lazyProduct(R);
     const Eigen::Matrix3d& Jc = data_.J_closure_tip[j];
-    A.block<3, 3>(3 * j, 6 + 3 * j) = Jc * (Jp * X_[j]);
-    A.block<3, 2>(3 * j, 2 * j) = Jc * (Jp * U_[j] + Js.leftCols<2>());
-    b.segment<3>(3 * j) = -r.segment<3>(FL.closure_row(j)) + Jc * (Jp * Y_[j]);
+    A.block<3, 3>(3 * j, 6 + 3 * j) = Jc * JpR.leftCols<3>();
+    A.block<3, 2>(3 * j, 2 * j) = Jc * (JpR.middleCols<2>(3) + Js.leftCols<2>());
+    b.segment<3>(3 * j) = -r.segment<3>(FL.closure_row(j)) + Jc * JpR.col(5);
     A.block<3, 3>(9, 6 + 3 * j) = -Eigen::Matrix3d::Identity();
   }
   b.segment<3>(9) = -r.segment<3>(FL.platform_row());
@@ -80,7 +83,9 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref,
   dy->head<6>() = sol.head<6>();
   for (int j = 0; j < kNumLimbs; ++j) {
     dy->segment<3>(L.wrench(j)) = sol.segment<3>(6 + 3 * j);
-    dy->segment(L.theta(j), np) = X_[j] * sol.segment<3>(6 + 3 * j) + U_[j] * sol.segment<2>(2 * j) - Y_[j];
+    const auto& R = response_[j];
+    dy->segment(L.theta(j), np).noalias() =
+        R.leftCols<3>() * sol.segment<3>(6 + 3 * j) + R.middleCols<2>(3) * sol.segment<2>(2 * j) - R.col(5);
   }
   return true;
 }

@@ -17,16 +17,48 @@ class LimbElimination {
  public:
   // At the limb's kinematics and its spatial tip wrench F.
   void prepare(const LimbChain& chain, const LimbKinematics& kin, const Eigen::Vector3d& F);
-  // b <- (K_p - K_J)^-1 b over the passive joints.
-  void solve(Eigen::Ref<Eigen::VectorXd> b) const;
-  // K_J's block of passive rows and actuated columns (q, psi): how the joint
-  // torques J_p^T F change with the inputs.
-  Eigen::Matrix<double, Eigen::Dynamic, 2> input_coupling() const;
+  // B <- (K_p - K_J)^-1 B over the passive joints, every column in one pass
+  // (the substitution's running sums are rows of B's width).
+  template <typename Derived>
+  void solve(Eigen::MatrixBase<Derived>& B) const;
+  template <typename Derived>
+  void solve(Eigen::MatrixBase<Derived>&& B) const {
+    solve(B);
+  }
+  // out (np x 2) <- K_J's block of passive rows and actuated columns
+  // (q, psi): how the joint torques J_p^T F change with the inputs.
+  template <typename Derived>
+  void input_coupling(Eigen::MatrixBase<Derived>&& out) const;
 
  private:
   const LimbChain* chain_ = nullptr;
   const LimbKinematics* kin_ = nullptr;
   Eigen::VectorXd a_;  // f . perp(v_i) for every joint of the chain
 };
+
+template <typename Derived>
+void LimbElimination::solve(Eigen::MatrixBase<Derived>& B) const {
+  // k_i y_i - sum_{k<i} (omega_k a_i - omega_i a_k) y_k = b_i, passive k, i only
+  using Row = Eigen::Matrix<double, 1, Derived::ColsAtCompileTime, Eigen::RowMajor, 1, Derived::MaxColsAtCompileTime>;
+  const auto& J = kin_->spatial_jacobian;
+  const Eigen::VectorXd& K = chain_->passive_stiffness;
+  const int off = LimbChain::kNumActuated;
+  Row sum_omega_y = Row::Zero(B.cols()), sum_a_y = Row::Zero(B.cols());
+  for (Eigen::Index i = 0; i < B.rows(); ++i) {
+    const double omega = J(2, off + i), a = a_(off + i);
+    const Row y = (B.row(i) + a * sum_omega_y - omega * sum_a_y) * (1.0 / K(i));
+    B.row(i) = y;
+    sum_omega_y += omega * y;
+    sum_a_y += a * y;
+  }
+}
+
+template <typename Derived>
+void LimbElimination::input_coupling(Eigen::MatrixBase<Derived>&& out) const {
+  const auto& J = kin_->spatial_jacobian;
+  const int off = LimbChain::kNumActuated;
+  for (Eigen::Index i = 0; i < out.rows(); ++i)
+    for (int k = 0; k < off; ++k) out(i, k) = J(2, k) * a_(off + i) - J(2, off + i) * a_(k);
+}
 
 }  // namespace ppcm

@@ -46,7 +46,7 @@ class NewtonBackend final : public ForwardBackend {
         DenseNewtonSystem system(residual, options_.singular_rcond);
         return run(system);
       } else {
-        StructuredForwardSystem system(problem, options_.singular_rcond);
+        StructuredForwardSystem system(problem, options_.singular_rcond, workspace_);
         return run(system);
       }
     };
@@ -103,6 +103,9 @@ class NewtonBackend final : public ForwardBackend {
   std::string name_;
   NewtonOptions options_;
   bool seek_stable_;
+  // Reused by every solve of this backend (structured only): a solve
+  // allocates nothing once the workspace fits the problem's size.
+  StructuredNewtonWorkspace workspace_;
   static constexpr int kDescentIterations = 200;
 };
 

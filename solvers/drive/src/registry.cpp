@@ -64,10 +64,17 @@ const std::vector<ForwardBackendEntry>& forward_backends() {
        [](const ForwardBackendOptions& o) { return make_ceres_backend(o, false); }},
       {"ceres-numeric", "Ceres Levenberg-Marquardt, central-difference Jacobian", forward_defaults(100, 1e-10), true,
        [](const ForwardBackendOptions& o) { return make_ceres_backend(o, true); }},
+      // What a Ceres expert would choose: the residual in its limb and platform
+      // blocks, SPARSE_NORMAL_CHOLESKY (the fastest measured), the Problem kept.
+      {"ceres-sparse", "Ceres Levenberg-Marquardt on the residual's limb blocks, sparse Cholesky", forward_defaults(100, 1e-10),
+       true, [](const ForwardBackendOptions& o) { return make_ceres_backend(o, ceres_expert_forward_config()); }},
 #endif
 #ifdef PPCM_HAVE_IPOPT
       {"ipopt", "Ipopt on the energy form, exact Hessian (serialised: MUMPS)", forward_defaults(100, 1e-10), false,
-       make_ipopt_backend},
+       [](const ForwardBackendOptions& o) { return make_ipopt_backend(o); }},
+      // For a sequence of nearby solves: the TNLP and Ipopt's set-up kept (ReOptimizeTNLP).
+      {"ipopt-warm", "Ipopt as `ipopt`, its set-up kept between solves (ReOptimizeTNLP)", forward_defaults(100, 1e-10),
+       false, [](const ForwardBackendOptions& o) { return make_ipopt_backend(o, ipopt_warm_forward_config()); }},
 #endif
 #ifdef PPCM_HAVE_NLOPT
       // NLopt's floors of |r|_inf are 1e-12..2e-10 (see nlopt_backends.hpp): 1e-8.

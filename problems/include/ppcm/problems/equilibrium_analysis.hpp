@@ -11,6 +11,28 @@
 // compliance is C = W S^-1 W^T; directions that no admissible variation can
 // move (straight inextensible strips) are missing from W, so C is singular
 // there and K = C^-1 is undefined.
+//
+// Two implementations of the same quantities (AnalysisMethod):
+//  - structured (the default, O(n) per limb, chain_hessian.hpp): each limb's
+//    Hessian H_j is diagonal plus semi-separable, factored as LDL^T without
+//    pivoting. The limb's Schur term is G^T (A_j H_j^-1 A_j^T)^-1 G (three
+//    solves; Haynsworth: equal to the dense Y/Z elimination where H_j and
+//    Z_j^T H_j Z_j are regular), the inertia of the tip-held block is
+//      neg(Z^T H Z) = neg(H) + pos(A H^-1 A^T) - 3
+//    (Sylvester and Haynsworth on the KKT matrix [H A^T; A 0]), and the
+//    margin's limb eigenvalues come from counting them below a shift
+//    (the same formula on H - s I), bisection and inverse iteration on the
+//    KKT system, certified by two counts to 1e-10 |margin| + 1e-14 ||H_j||_F.
+//  - dense (the reference): QR of A_theta_j, null-space bases, dense reduced
+//    Hessians and their eigendecompositions; O(n^3).
+// The structured path falls back to the dense one (EquilibriumAnalysis::
+// structured = false) where its shortcuts are not valid: a limb whose
+// A_theta_j is rank-deficient or nearly so (sigma_min / sigma_max <= 1e-6:
+// straight inextensible strips, e.g. the home configuration, where W has
+// fewer than 3 columns and the wrenches are not unique), a pivot of H_j at
+// shift 0 that is round-off (see SemiseparableLdlt::factorize), a singular
+// 3x3 A_j H_j^-1 A_j^T, or a tip-held block with an eigenvalue within
+// 1e-10 ||H_j||_F of zero (neutral: the dense code's own test decides).
 #pragma once
 
 #include <optional>
@@ -35,15 +57,26 @@ struct EquilibriumAnalysis {
   // (a self-stress is possible, e.g. parallel straight strips).
   bool wrenches_unique = true;
   int platform_freedom = 3;  // dimension of the admissible platform motions
+  bool structured = false;   // computed by the O(n) path (false: the dense reference)
+};
+
+enum class AnalysisMethod {
+  kAutomatic,  // structured, falling back to dense where it is not valid
+  kDense,      // the dense reference only
 };
 
 // x: energy-form variables at an equilibrium; lambda: the tip wrenches
 // (moment about the tip), 3 per limb.
 EquilibriumAnalysis analyze_equilibrium(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
-                                        const Eigen::Matrix<double, 9, 1>& lambda);
+                                        const Eigen::Matrix<double, 9, 1>& lambda,
+                                        AnalysisMethod method = AnalysisMethod::kAutomatic);
+// The dense reference (same as method = kDense).
+EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
+                                              const Eigen::Matrix<double, 9, 1>& lambda);
 
 // The analysis of a forward state (forward layout), through the energy form.
-EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x);
+EquilibriumAnalysis analyze_forward_state(const ForwardEquilibrium& problem, const Eigen::VectorXd& x,
+                                          AnalysisMethod method = AnalysisMethod::kAutomatic);
 // The analysis of the equilibrium held by the inverse unknowns y.
 EquilibriumAnalysis analyze_inverse_point(const InverseEquilibrium& problem, const Eigen::VectorXd& y);
 

@@ -38,7 +38,7 @@ class InverseEquilibrium {
   // last call to forward_at).
   const ForwardEquilibrium& forward() const { return forward_; }
   ForwardEquilibrium forward_at(const Inputs& u) const;
-  ForwardData make_data() const { return forward_.make_data(); }
+  ForwardData make_data() const;
 
   // Constraints (the forward residual) and their Jacobian (num_constraints x size).
   bool evaluate(const Eigen::VectorXd& y, Eigen::VectorXd* constraints, Eigen::MatrixXd* jacobian,

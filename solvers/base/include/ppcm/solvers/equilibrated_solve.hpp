@@ -27,7 +27,7 @@ class EquilibratedSolve {
     scaled_ = scaled_ * col_.asDiagonal();
     rhs_ = row_.cwiseProduct(b);
     lu_.compute(scaled_);
-    if (lu_.rcond() > singular_rcond) {
+    if (clearly_regular() || lu_.rcond() > singular_rcond) {
       *x = col_.cwiseProduct(lu_.solve(rhs_));
       info->minimum_norm = false;
       info->predicted_merit = 0.0;
@@ -41,6 +41,24 @@ class EquilibratedSolve {
   }
 
  private:
+  // The rcond estimate costs several triangular solves, as much as the LU
+  // of a 12 x 12. For the small fixed-size systems of the structured
+  // solvers it is skipped where U's pivots already show the (equilibrated)
+  // matrix far from singular: a pivot ratio above 1e-3, nine orders above
+  // the singular_rcond of 1e-12 that decides. (The ratio is no rigorous
+  // bound on the condition number: contrived, Kahan-like triangular factors
+  // can hide more. The row- and column-equilibrated Newton systems of 12
+  // and 27 unknowns here are not of that kind.) Dense systems always
+  // estimate.
+  bool clearly_regular() const {
+    if constexpr (Matrix::RowsAtCompileTime == Eigen::Dynamic) {
+      return false;
+    } else {
+      const auto d = lu_.matrixLU().diagonal().cwiseAbs();
+      return d.minCoeff() > 1e-3 * d.maxCoeff();
+    }
+  }
+
   Vector row_, col_, rhs_;
   Matrix scaled_;
   Eigen::PartialPivLU<Matrix> lu_;

@@ -1,6 +1,9 @@
 // The Ceres backends (forward and inverse); Ceres' headers stay in the .cpp files.
 #pragma once
 
+#include <memory>
+#include <string>
+
 #include "ppcm/solvers/forward_backend.hpp"
 #include "ppcm/solvers/inverse_backend.hpp"
 
@@ -26,6 +29,57 @@ namespace ppcm {
 // at the iterate, the inf-norm of the accepted change (0 when rejected) and
 // step_fraction 1 (accepted) or 0 (rejected).
 std::unique_ptr<ForwardBackend> make_ceres_backend(const ForwardBackendOptions& options, bool numeric_derivatives);
+
+// The linear solver of each Levenberg-Marquardt step (Ceres' names).
+enum class CeresLinearSolver {
+  kDenseQr,               // DENSE_QR on the whole Jacobian: the paper's set-up, `ceres`
+  kDenseNormalCholesky,   // DENSE_NORMAL_CHOLESKY
+  kDenseSchur,            // DENSE_SCHUR: theta_1..3 eliminated, a dense 12 x 12 reduced system
+  kSparseSchur,           // SPARSE_SCHUR: the same, the reduced system sparse (SuiteSparse)
+  kSparseNormalCholesky,  // SPARSE_NORMAL_CHOLESKY (SuiteSparse CHOLMOD) on J^T J
+};
+
+// How the forward Ceres backend poses the problem to Ceres. The default is
+// `ceres` (the paper's set-up): one cost function over the whole residual,
+// DENSE_QR.
+//
+// block_structure: the residual in the blocks the equations have, so that
+// Ceres sees the sparsity:
+//   limb j      rows closure_j and joints_j, on theta_j, F_j and pose
+//   platform    rows platform, on F_1, F_2, F_3 and pose
+// Their rows and columns are copied from one evaluation of
+// ForwardEquilibrium (residual and dense closed-form Jacobian) per point,
+// made in a ceres::EvaluationCallback: the residual is still posed only in
+// problems/. The Schur solvers eliminate theta_1..3 (elimination group 0;
+// F_1..3 and pose in group 1). The Problem is built once per size and kept
+// by the backend object, the state copied in and out of it; the exact
+// residual of the history is taken from that same evaluation. Schur solvers
+// need block_structure; numeric derivatives do not go with it.
+struct CeresForwardConfig {
+  bool numeric_derivatives = false;
+  bool block_structure = false;
+  CeresLinearSolver linear_solver = CeresLinearSolver::kDenseQr;
+  int num_threads = 1;  // Ceres' evaluation and linear algebra threads
+  std::string name;     // the reported name; empty: "ceres" / "ceres-numeric"
+};
+
+// What a fair Ceres expert would choose on this block structure: the blocks
+// above with SPARSE_NORMAL_CHOLESKY (SuiteSparse CHOLMOD, which Debian's
+// Ceres is built with), reported as "ceres-sparse" (in the registry under
+// that name). Measured warm at n = 20 / 40 / 160 / 640 (one solve, 3
+// iterations): SPARSE_NORMAL_CHOLESKY 0.23 / 0.82 / 31 / 3700 ms,
+// DENSE_SCHUR 0.38 / 1.5 / 54 / 4800, SPARSE_SCHUR 0.39 / 1.3 / 50 / 4500,
+// DENSE_NORMAL_CHOLESKY 0.39 / 1.6 / 94, DENSE_QR 0.99 / 4.0 / 200 (the
+// paper-like one cost function: DENSE_QR 1.1 / 7.2 / 203). Every one of
+// them factorises each limb's dense n x n joint block, O(n^3) per
+// iteration: CHOLMOD's supernodal Cholesky of J^T J does it in BLAS, while
+// the Schur eliminator also inverts the block in Ceres' own small-matrix
+// kernels. Two threads gained 10-20 % from n = 40 on, on a shared 2-core
+// machine, and cost at n = 5: one thread, like every other backend.
+CeresForwardConfig ceres_expert_forward_config();
+
+std::unique_ptr<ForwardBackend> make_ceres_backend(const ForwardBackendOptions& options,
+                                                   const CeresForwardConfig& config);
 
 // `ceres` for the inverse problem: the constraints as a strongly weighted
 // soft term (a quadratic penalty) in one Ceres least-squares problem,

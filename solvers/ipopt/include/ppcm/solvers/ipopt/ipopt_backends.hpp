@@ -1,6 +1,9 @@
 // The Ipopt backends (forward and inverse); Ipopt's headers stay in the .cpp files.
 #pragma once
 
+#include <memory>
+#include <string>
+
 #include "ppcm/solvers/forward_backend.hpp"
 #include "ppcm/solvers/inverse_backend.hpp"
 
@@ -18,6 +21,44 @@ namespace ppcm {
 // Debian's Ipopt (MUMPS) is not thread-safe: the backend serialises its
 // solves process-wide, so parallel callers wait for each other.
 std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options);
+
+// How the forward Ipopt backend runs Ipopt. The default is `ipopt`: one
+// application per backend object (options set once), a new TNLP and so a
+// new NLP adapter, algorithm and MUMPS analysis for every solve; the start's
+// tip wrenches as the closure multipliers (warm_start_init_point).
+//
+// warm_start: what an expert does for a sequence of nearby solves. One TNLP
+// is kept by the backend object and re-bound to each new problem of the
+// same size; Ipopt is told the structure is unchanged
+// (warm_start_same_structure) and called through ReOptimizeTNLP, which keeps
+// the NLP adapter, the algorithm objects and MUMPS' symbolic analysis. The
+// start, primal and dual, is the incoming forward state: its joints and
+// pose, and its tip wrenches as the closure multipliers (the energy form's
+// multipliers, state_conversion). The energy form has no inequalities (no
+// bounds either), so Ipopt's barrier parameter plays no part: mu_init and
+// the warm_start_*_push options are left alone. Exact Hessian, print
+// level 0, no output file, as the default. Answers are those of the default
+// (same iterates from the same start, up to roundoff); only the set-up is
+// saved. A size change builds a new TNLP (OptimizeTNLP).
+//
+// mumps_mem_percent: MUMPS' working space beyond its own estimate, in
+// percent (0: Ipopt's default, 1000). At 1000 MUMPS allocates and touches
+// eleven times its estimate at every factorisation, which is most of a
+// solve's time at small n (measured at n = 20, warm: 2.4 ms at 1000, 1.5 ms
+// at 10). Where MUMPS runs short, Ipopt doubles it and factorises again.
+struct IpoptForwardConfig {
+  bool warm_start = false;
+  int mumps_mem_percent = 0;
+  std::string name;  // the reported name; empty: "ipopt"
+};
+
+// What an Ipopt expert would choose for a sequence of nearby solves:
+// warm_start and mumps_mem_percent 10, reported as "ipopt-warm" (in the
+// registry under that name).
+IpoptForwardConfig ipopt_warm_forward_config();
+
+std::unique_ptr<ForwardBackend> make_ipopt_backend(const ForwardBackendOptions& options,
+                                                   const IpoptForwardConfig& config);
 
 // `ipopt` for the redundant inverse problem (InverseEquilibrium, docs/model.md §9):
 // a thin translation of the shared InverseProgram into Ipopt's TNLP, every

@@ -1,0 +1,109 @@
+// The stiffness, compliance and stability analysis against n (issue 11,
+// item 2): the structured O(n) path (chain_hessian.hpp) for n = 20 ... 5120
+// and the dense reference up to n = 320, at a bent loaded equilibrium of the
+// default model; and a warm forward solve (newton, O(n)) plus the analysis
+// at n = 5000.
+// Counters: n, stable (0/1), structured (0/1: 0 = it fell back to dense),
+// agrees (0/1: structured = dense within the tests' tolerances, where both
+// ran; -1 where the dense one was not run).
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+#include <benchmark/benchmark.h>
+
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/registry.hpp"
+
+namespace {
+
+using namespace ppcm;
+
+struct Fixture {
+  std::shared_ptr<const Manipulator> manipulator;
+  Inputs u;
+  Wrench load;
+  Eigen::VectorXd equilibrium, warm;
+};
+
+const Fixture& fixture(int n) {
+  static std::map<int, Fixture> cache;
+  auto it = cache.find(n);
+  if (it != cache.end()) return it->second;
+  Fixture f;
+  Model model = default_model();
+  model.discretization.segments = n;
+  f.manipulator = make_manipulator(model);
+  f.u << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2;
+  f.load = Wrench(1, -2, 0.05);
+  const ForwardResult r = solve_forward(f.manipulator, f.u, f.load, {});
+  if (!r.report.converged()) throw std::runtime_error("no reference equilibrium: " + r.report.message);
+  f.equilibrium = r.state;
+  f.warm = r.state;
+  for (int i = 0; i < f.warm.size(); ++i) f.warm(i) += 1e-3 * (0.1 + std::abs(f.warm(i))) * std::sin(2.3 * i + 1.0);
+  return cache.emplace(n, f).first->second;
+}
+
+bool same(const EquilibriumAnalysis& s, const EquilibriumAnalysis& d, double scale) {
+  return s.stable == d.stable && std::abs(s.stability_margin - d.stability_margin) <= 1e-9 * (scale + std::abs(d.stability_margin)) &&
+         (s.compliance - d.compliance).norm() <= 1e-8 * d.compliance.norm() &&
+         s.stiffness.has_value() == d.stiffness.has_value();
+}
+
+void analysis(benchmark::State& state, AnalysisMethod method) {
+  const int n = static_cast<int>(state.range(0));
+  const Fixture& f = fixture(n);
+  const ForwardEquilibrium problem(f.manipulator, f.u, f.load);
+  EquilibriumAnalysis a;
+  for (auto _ : state) {
+    a = analyze_forward_state(problem, f.equilibrium, method);
+    benchmark::DoNotOptimize(a.stability_margin);
+  }
+  state.counters["n"] = n;
+  state.counters["stable"] = a.stable;
+  state.counters["structured"] = a.structured;
+  double agrees = -1;
+  if (n <= 320) {
+    const EquilibriumAnalysis s = analyze_forward_state(problem, f.equilibrium);
+    const EquilibriumAnalysis d = analyze_forward_state(problem, f.equilibrium, AnalysisMethod::kDense);
+    agrees = same(s, d, f.manipulator->chains[0].passive_stiffness.maxCoeff() * std::sqrt(double(n)));
+  }
+  state.counters["agrees"] = agrees;
+}
+
+void BM_AnalysisStructured(benchmark::State& state) { analysis(state, AnalysisMethod::kAutomatic); }
+void BM_AnalysisDense(benchmark::State& state) { analysis(state, AnalysisMethod::kDense); }
+
+void BM_ForwardWarmAndAnalysis(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const Fixture& f = fixture(n);
+  const ForwardEquilibrium problem(f.manipulator, f.u, f.load);
+  auto backend = make_forward_backend("newton");
+  Eigen::VectorXd x;
+  SolveReport rep;
+  EquilibriumAnalysis a;
+  for (auto _ : state) {
+    x = f.warm;
+    rep = backend->solve(problem, &x);
+    a = analyze_forward_state(problem, x);
+    benchmark::DoNotOptimize(a.stability_margin);
+  }
+  state.counters["n"] = n;
+  state.counters["converged"] = rep.converged();
+  state.counters["stable"] = a.stable;
+  state.counters["structured"] = a.structured;
+}
+
+void doublings(benchmark::internal::Benchmark* b, int last) {
+  for (int n = 20; n <= last; n *= 2) b->Arg(n);
+}
+BENCHMARK(BM_AnalysisStructured)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 5120); })
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AnalysisDense)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 320); })
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ForwardWarmAndAnalysis)->Arg(5000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,94 @@
+// The O(n) equilibrium analysis (chain_hessian.hpp) against the dense
+// reference at forward equilibria of the default model: every working mode
+// (stable and unstable ones) at several inputs and loads, n = 10, 20, 40,
+// inextensible and with axial compliance; and the straight home state, where
+// the structured path must fall back to the dense one.
+#include <cmath>
+#include <iostream>
+
+#include <gtest/gtest.h>
+
+#include "test_equilibria.hpp"
+
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/modes.hpp"
+
+namespace ppcm {
+namespace {
+
+using test::make_inputs;
+
+// Tolerances as in test_chain_hessian.cpp: compliance and stiffness 1e-8
+// relative (1e-6 with axial springs, where the dense reference itself
+// cancels EA/l against EI/l and is off by ~1e-8), the margin to 1e-8
+// relative plus 1e-12 of the Hessian's scale k sqrt(n) (the structured
+// margin is certified to 1e-10 |margin| + 1e-14 ||H_j||_F, the dense
+// eigenvalues carry a few eps ||H||).
+void expect_same(const ForwardEquilibrium& fwd, const Eigen::VectorXd& state, bool axial, int* structured,
+                 int* unstable) {
+  const EquilibriumAnalysis s = analyze_forward_state(fwd, state);
+  const EquilibriumAnalysis d = analyze_forward_state(fwd, state, AnalysisMethod::kDense);
+  const double tol = axial ? 1e-6 : 1e-8;
+  const int n = fwd.manipulator()->model.discretization.segments;
+  const double scale = fwd.manipulator()->chains[0].passive_stiffness.maxCoeff() * std::sqrt(double(n));
+  EXPECT_EQ(s.stable, d.stable);
+  EXPECT_EQ(s.platform_freedom, d.platform_freedom);
+  EXPECT_EQ(s.wrenches_unique, d.wrenches_unique);
+  EXPECT_NEAR(s.stability_margin, d.stability_margin, 1e-12 * scale + 1e-8 * std::abs(d.stability_margin));
+  EXPECT_LE((s.compliance - d.compliance).norm(), tol * d.compliance.norm());
+  ASSERT_EQ(s.stiffness.has_value(), d.stiffness.has_value());
+  if (s.stiffness) EXPECT_LE((*s.stiffness - *d.stiffness).norm(), tol * d.stiffness->norm());
+  *structured += s.structured;
+  *unstable += !d.stable;
+}
+
+TEST(StructuredAnalysis, EqualsTheDenseOneOnEveryModeOfTheDefaultModel) {
+  int structured = 0, total = 0, unstable = 0;
+  const Inputs inputs[] = {make_inputs({-0.04, -0.3, 0.0, 0.0, 0.04, 0.3}),
+                           make_inputs({-0.06, 0.3, 0.0, 0.1, 0.05, -0.2})};
+  const Wrench loads[] = {Wrench::Zero(), Wrench(1, -2, 0.05)};
+  for (bool axial : {false, true}) {
+    for (int n : {10, 20, 40}) {
+      Model m = default_model();
+      m.discretization = {n, axial};
+      const auto manipulator = make_manipulator(m);
+      for (const Inputs& u : inputs) {
+        for (const Wrench& load : loads) {
+          SCOPED_TRACE("n " + std::to_string(n) + (axial ? " axial" : "") + " load " + std::to_string(load(1)));
+          const ModesResult r = find_modes(manipulator, u, load, ModesOptions{});
+          if (!r.found()) continue;
+          const ForwardEquilibrium fwd(manipulator, u, load);
+          for (const ForwardResult& mode : r.modes) {
+            expect_same(fwd, mode.state, axial, &structured, &unstable);
+            ++total;
+          }
+        }
+      }
+    }
+  }
+  std::cout << "[structured analysis] " << structured << " of " << total << " equilibria structured, " << unstable
+            << " unstable\n";
+  EXPECT_GE(total, 20);
+  EXPECT_GE(unstable, 5);               // saddles are covered
+  EXPECT_GE(structured, total * 9 / 10);  // the fallback is rare on bent strips
+}
+
+TEST(StructuredAnalysis, StraightHomeFallsBack) {
+  const Model m = default_model();
+  const StraightConfiguration home = straight_configuration(m);
+  const ForwardEquilibrium fwd(m, home.inputs, Wrench::Zero());
+  const Eigen::VectorXd x = fwd.straight_state(home.pose);
+  const EquilibriumAnalysis s = analyze_forward_state(fwd, x);
+  const EquilibriumAnalysis d = analyze_forward_state(fwd, x, AnalysisMethod::kDense);
+  EXPECT_FALSE(s.structured);
+  EXPECT_LT(s.platform_freedom, 3);
+  EXPECT_FALSE(s.wrenches_unique);
+  EXPECT_EQ(s.stable, d.stable);
+  EXPECT_EQ(s.stability_margin, d.stability_margin);
+  EXPECT_EQ(s.compliance, d.compliance);
+}
+
+}  // namespace
+}  // namespace ppcm
