@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "ppcm/solvers/equilibrated_solve.hpp"
 #include "ppcm/problems/forward_residual.hpp"
 #include "ppcm/solvers/dense_newton_system.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
@@ -123,6 +124,42 @@ TEST(Newton, IterationLimitIsAFailureNotAnAnswer) {
   const SolveReport rep = make_forward_backend("newton", o)->solve(p, &x);
   EXPECT_EQ(rep.status, SolveStatus::kIterationLimit);
   EXPECT_NE(rep.message.find("1 iterations"), std::string::npos) << rep.message;
+}
+
+}  // namespace
+}  // namespace ppcm
+
+namespace ppcm {
+namespace {
+
+// The unblocked LU of the small reduced systems against Eigen's, on
+// matrices with the KKT systems' zero blocks: the solutions agree to
+// round-off (residuals below 1e-12 relative for these condition numbers,
+// ~1e3), and a matrix with a zero column has pivot ratio 0.
+template <int N>
+void check_small_lu(unsigned seed) {
+  std::srand(seed);
+  Eigen::Matrix<double, N, N> A = Eigen::Matrix<double, N, N>::Random();
+  A.topLeftCorner(N / 3, N / 3).setZero();  // a zero block, as in a KKT matrix
+  A.diagonal().array() += 3.0;
+  const Eigen::Matrix<double, N, 1> b = Eigen::Matrix<double, N, 1>::Random();
+  SmallLu<N> lu;
+  lu.compute(A);
+  const Eigen::Matrix<double, N, 1> x = lu.solve(b);
+  const Eigen::Matrix<double, N, 1> reference = A.partialPivLu().solve(b);
+  EXPECT_LT((A * x - b).norm(), 1e-12 * b.norm() * A.norm());
+  EXPECT_LT((x - reference).norm(), 1e-10 * reference.norm());
+  EXPECT_GT(lu.pivot_ratio(), 0.0);
+  A.col(N / 2).setZero();
+  lu.compute(A);
+  EXPECT_EQ(lu.pivot_ratio(), 0.0);
+}
+
+TEST(SmallLu, SolvesLikeEigensPartialPivLu) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    check_small_lu<12>(seed);
+    check_small_lu<27>(seed);
+  }
 }
 
 }  // namespace

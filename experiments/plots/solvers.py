@@ -18,7 +18,7 @@ def main():
     a1.bar(x - w / 2, 100 * t["success_rate"], w, label="converged (stable equilibrium)")
     a1.bar(x + w / 2, 100 * np.nan_to_num(t["agreement_rate"]), w, label="same equilibrium as newton (where both converged)")
     labels = [f"{n}\n({int(k)} samples)" for n, k in zip(names, t["samples"])]
-    a1.set_xticks(x, labels, fontsize=7)
+    a1.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
     a1.set_ylabel("share of the samples [%]")
     lo = min(100 * np.nanmin(t["success_rate"]), 100 * np.nanmin(np.nan_to_num(t["agreement_rate"], nan=1.0)))
     a1.set_ylim(max(0, lo - 10), 101)
@@ -33,7 +33,7 @@ def main():
                 va="bottom", fontsize=7)
     a2.set_yscale("log")
     a2.set_ylim(0.3, max(np.nanmax(p90), np.nanmax(ratio)) * 6)
-    a2.set_xticks(x, labels, fontsize=7)
+    a2.set_xticks(x, labels, fontsize=7, rotation=35, ha="right")
     a2.set_ylabel("time of a solve / newton's median time [1]")
     a2.legend(fontsize=8, loc="upper left")
     a2.set_title("time relative to newton, same samples, same run", fontsize=10)

@@ -5,6 +5,10 @@
 // least-squares solution (complete orthogonal decomposition) where it is not.
 #pragma once
 
+#include <array>
+#include <cmath>
+#include <type_traits>
+
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -12,6 +16,56 @@
 #include "ppcm/solvers/newton.hpp"
 
 namespace ppcm {
+
+// Unblocked LU with partial pivoting for small fixed sizes (the 12 x 12 and
+// 27 x 27 reduced systems): Eigen's PartialPivLU splits sizes above 16 into
+// blocks whose updates go through its general matrix product, which at
+// 27 x 27 cost more than the arithmetic.
+template <int N>
+class SmallLu {
+ public:
+  using Matrix = Eigen::Matrix<double, N, N>;
+  using Vector = Eigen::Matrix<double, N, 1>;
+
+  void compute(const Matrix& A) {
+    lu_ = A;
+    for (int k = 0; k < N; ++k) {
+      int p = k;
+      for (int i = k + 1; i < N; ++i)
+        if (std::abs(lu_(i, k)) > std::abs(lu_(p, k))) p = i;
+      perm_[k] = p;
+      if (p != k) lu_.row(k).swap(lu_.row(p));
+      const double pivot = lu_(k, k);
+      if (pivot == 0.0) continue;  // singular: the pivot ratio says so
+      for (int i = k + 1; i < N; ++i) lu_(i, k) /= pivot;
+      for (int j = k + 1; j < N; ++j) {
+        const double u = lu_(k, j);
+        if (u == 0.0) continue;  // the KKT systems are half zeros
+        for (int i = k + 1; i < N; ++i) lu_(i, j) -= lu_(i, k) * u;
+      }
+    }
+  }
+  // min |u_ii| / max |u_ii|: 0 for an exactly singular matrix.
+  double pivot_ratio() const {
+    const auto d = lu_.diagonal().cwiseAbs();
+    return d.maxCoeff() > 0 ? d.minCoeff() / d.maxCoeff() : 0.0;
+  }
+  Vector solve(Vector b) const {
+    for (int k = 0; k < N; ++k)
+      if (perm_[k] != k) std::swap(b(k), b(perm_[k]));
+    for (int i = 1; i < N; ++i)
+      for (int k = 0; k < i; ++k) b(i) -= lu_(i, k) * b(k);
+    for (int i = N - 1; i >= 0; --i) {
+      for (int k = i + 1; k < N; ++k) b(i) -= lu_(i, k) * b(k);
+      b(i) /= lu_(i, i);
+    }
+    return b;
+  }
+
+ private:
+  Matrix lu_;
+  std::array<int, N> perm_{};
+};
 
 template <typename Matrix>
 class EquilibratedSolve {
@@ -26,8 +80,17 @@ class EquilibratedSolve {
     col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
     scaled_ = scaled_ * col_.asDiagonal();
     rhs_ = row_.cwiseProduct(b);
+    if constexpr (kFixed) {
+      small_.compute(scaled_);
+      if (small_.pivot_ratio() > kClearlyRegular) {
+        *x = col_.cwiseProduct(small_.solve(rhs_));
+        info->minimum_norm = false;
+        info->predicted_merit = 0.0;
+        return;
+      }
+    }
     lu_.compute(scaled_);
-    if (clearly_regular() || lu_.rcond() > singular_rcond) {
+    if (lu_.rcond() > singular_rcond) {
       *x = col_.cwiseProduct(lu_.solve(rhs_));
       info->minimum_norm = false;
       info->predicted_merit = 0.0;
@@ -41,6 +104,7 @@ class EquilibratedSolve {
   }
 
  private:
+  static constexpr bool kFixed = Matrix::RowsAtCompileTime != Eigen::Dynamic;
   // The rcond estimate costs several triangular solves, as much as the LU
   // of a 12 x 12. For the small fixed-size systems of the structured
   // solvers it is skipped where U's pivots already show the (equilibrated)
@@ -48,16 +112,11 @@ class EquilibratedSolve {
   // the singular_rcond of 1e-12 that decides. (The ratio is no rigorous
   // bound on the condition number: contrived, Kahan-like triangular factors
   // can hide more. The row- and column-equilibrated Newton systems of 12
-  // and 27 unknowns here are not of that kind.) Dense systems always
-  // estimate.
-  bool clearly_regular() const {
-    if constexpr (Matrix::RowsAtCompileTime == Eigen::Dynamic) {
-      return false;
-    } else {
-      const auto d = lu_.matrixLU().diagonal().cwiseAbs();
-      return d.minCoeff() > 1e-3 * d.maxCoeff();
-    }
-  }
+  // and 27 unknowns here are not of that kind.) Below it, and for dense
+  // systems always, Eigen's LU and its estimate decide.
+  static constexpr double kClearlyRegular = 1e-3;
+  struct NoSmallLu {};
+  std::conditional_t<kFixed, SmallLu<(kFixed ? Matrix::RowsAtCompileTime : 1)>, NoSmallLu> small_;
 
   Vector row_, col_, rhs_;
   Matrix scaled_;
