@@ -2,7 +2,8 @@
 // item 2): the structured O(n) path (chain_hessian.hpp) for n = 20 ... 5120
 // and the dense reference up to n = 320, at a bent loaded equilibrium of the
 // default model; and a warm forward solve (newton, O(n)) plus the analysis
-// at n = 5000.
+// at n = 5000. And the compliance Jacobian dC/dy of the stiffness
+// objectives (compliance_sensitivity.hpp), structured and dense.
 // Counters: n, stable (0/1), structured (0/1: 0 = it fell back to dense),
 // agrees (0/1: structured = dense within the tests' tolerances, where both
 // ran; -1 where the dense one was not run).
@@ -12,6 +13,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "ppcm/problems/compliance_sensitivity.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/registry.hpp"
@@ -95,12 +97,49 @@ void BM_ForwardWarmAndAnalysis(benchmark::State& state) {
   state.counters["structured"] = a.structured;
 }
 
+// C and all of dC/dy (9 x (3n + 15)) at the equilibrium, through the
+// inverse unknowns: what one least-squares Jacobian of target-stiffness costs.
+void compliance(benchmark::State& state, AnalysisMethod method) {
+  const int n = static_cast<int>(state.range(0));
+  const Fixture& f = fixture(n);
+  const ForwardEquilibrium forward(f.manipulator, f.u, f.load);
+  const Pose pose = f.equilibrium.segment<3>(forward.layout().pose());
+  const InverseEquilibrium inverse(f.manipulator, pose, f.load);
+  const Eigen::VectorXd y = inverse.pack(f.u, f.equilibrium);
+  Eigen::Matrix3d C;
+  Eigen::MatrixXd D;
+  bool ok = false, structured = false;
+  for (auto _ : state) {
+    ok = compliance_jacobian(inverse, y, &C, &D, method, &structured);
+    benchmark::DoNotOptimize(D.data());
+  }
+  state.counters["n"] = n;
+  state.counters["ok"] = ok;
+  state.counters["structured"] = structured;
+  double agrees = -1;
+  if (n <= 320) {
+    Eigen::Matrix3d Cd;
+    Eigen::MatrixXd Dd;
+    agrees = compliance_jacobian(inverse, y, &C, &D) &&
+             compliance_jacobian(inverse, y, &Cd, &Dd, AnalysisMethod::kDense) &&
+             (C - Cd).norm() <= 1e-7 * Cd.norm() && (D - Dd).norm() <= 1e-7 * Dd.norm();
+  }
+  state.counters["agrees"] = agrees;
+}
+
+void BM_ComplianceJacobianStructured(benchmark::State& state) { compliance(state, AnalysisMethod::kAutomatic); }
+void BM_ComplianceJacobianDense(benchmark::State& state) { compliance(state, AnalysisMethod::kDense); }
+
 void doublings(benchmark::internal::Benchmark* b, int last) {
   for (int n = 20; n <= last; n *= 2) b->Arg(n);
 }
 BENCHMARK(BM_AnalysisStructured)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 5120); })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_AnalysisDense)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 320); })
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ComplianceJacobianStructured)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 5120); })
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ComplianceJacobianDense)->Apply([](benchmark::internal::Benchmark* b) { doublings(b, 320); })
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ForwardWarmAndAnalysis)->Arg(5000)->Unit(benchmark::kMillisecond);
 

@@ -281,8 +281,8 @@ VectorXd perturbed(const InverseEquilibrium& inv, const VectorXd& y, std::mt1993
 
 // Tolerance of the gradient checks, relative per block. The difference's
 // truncation (h^4 |f^(5)|) and round-off (eps |f| / h, amplified by the
-// conditioning of M) measure at most 5e-9 here (the worst of each test is
-// recorded as a property); 1e-7 leaves a margin of 20, while a
+// conditioning of M) measure at most 2e-8 here (the worst of each test is
+// recorded as a property); 1e-7 leaves a margin of 5, while a
 // missing term (the pose corner's f-dependence, psi's share of dA) shows
 // as 3e-2 to 1.
 constexpr double kGradientTol = 1e-7;
@@ -534,6 +534,55 @@ TEST(InverseObjectives, LeastSquaresFormsReproduceTheObjectives) {
   RecordProperty("worst_jacobian_relative_error", sci(worst_jacobian));
 }
 
+// The O(n) block elimination against the dense LU of M, both through the
+// one contraction: C and all of dC/dy, at each equilibrium and off it, with
+// and without axial joints, at n = 20 and 80. Both solve the same regular
+// system; their difference is the round-off of the two factorisations
+// amplified by M's conditioning (measured: 2e-12 relative at worst, with
+// axial joints, whose springs are 1e7 times the bending ones); 1e-7 leaves
+// room for other models' conditioning, while a wrong block (a missing pose
+// term, a limb's sign) shows as 1e-2 or more.
+// structured must say the O(n) path answered: otherwise the comparison
+// would be the dense path with itself.
+TEST(ComplianceSensitivity, StructuredEqualsDense) {
+  std::mt19937 rng(11);
+  double worst = 0;
+  for (int segments : {20, 80}) {
+    const std::vector<EquilibriumCase> cases = equilibrium_cases(segments);
+    for (const EquilibriumCase& c : cases) {
+      const Equilibrium e = solve(c);
+      const InverseEquilibrium inv = inverse_at(e);
+      const VectorXd y_eq = inv.pack(e.forward.inputs(), e.state);
+      for (int point = 0; point < 2; ++point) {
+        SCOPED_TRACE(c.name + ", n = " + std::to_string(segments) + (point == 0 ? ", at the equilibrium" : ", off it"));
+        const VectorXd y = point == 0 ? y_eq : perturbed(inv, y_eq, rng);
+        Eigen::Matrix3d C_fast, C_dense;
+        MatrixXd D_fast, D_dense;
+        bool structured = false, dense_structured = true;
+        ASSERT_TRUE(compliance_jacobian(inv, y, &C_fast, &D_fast, AnalysisMethod::kAutomatic, &structured));
+        ASSERT_TRUE(compliance_jacobian(inv, y, &C_dense, &D_dense, AnalysisMethod::kDense, &dense_structured));
+        EXPECT_TRUE(structured);
+        EXPECT_FALSE(dense_structured);
+        const double rc = (C_fast - C_dense).norm() / C_dense.norm();
+        EXPECT_LT(rc, 1e-7) << "C =\n" << C_fast << "\ndense =\n" << C_dense;
+        worst = std::max(worst, rc);
+        for (int row = 0; row < 9; ++row)
+          EXPECT_TRUE(gradients_near(inv.layout(), D_fast.row(row).transpose(), D_dense.row(row).transpose(), 1e-7,
+                                     &worst))
+              << "row " << row;
+        // compliance_sensitivity with a weight is vec(G)^T D.
+        const Eigen::Matrix3d G = random_weight(rng, characteristic_length(inv.model()));
+        VectorXd g;
+        Eigen::Matrix3d C;
+        ASSERT_TRUE(compliance_sensitivity(inv, y, &C, &G, &g));
+        const VectorXd from_D = D_dense.transpose() * Eigen::Map<const VectorXd>(G.data(), 9);
+        EXPECT_TRUE(gradients_near(inv.layout(), g, from_D, 1e-7, &worst));
+      }
+    }
+  }
+  RecordProperty("worst_relative_difference", sci(worst));
+}
+
 // --- the singular straight configuration ------------------------------------------
 
 TEST(ComplianceSensitivity, FalseAtTheStraightHomeConfiguration) {
@@ -546,6 +595,7 @@ TEST(ComplianceSensitivity, FalseAtTheStraightHomeConfiguration) {
   VectorXd g;
   EXPECT_FALSE(compliance_sensitivity(inv, y, &C, nullptr, nullptr));
   EXPECT_FALSE(compliance_sensitivity(inv, y, &C, &G, &g));
+  EXPECT_FALSE(compliance_sensitivity(inv, y, &C, &G, &g, AnalysisMethod::kDense));
   double v;
   EXPECT_FALSE(make_max_stiffness_objective(Eigen::Vector3d::UnitX(), 0.25)->evaluate(inv, y, &v, nullptr));
   EXPECT_FALSE(make_target_stiffness_objective(Eigen::Matrix3d::Identity())->evaluate(inv, y, &v, &g));

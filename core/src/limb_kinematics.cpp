@@ -3,34 +3,13 @@
 #include <cmath>
 #include <utility>
 
+#include "ppcm/core/small_angle.hpp"
+
 namespace ppcm {
 
 using se2::perp;
 using se2::SE2;
 using se2::Vec2;
-
-namespace {
-
-// sin a and 1 - cos a. A strip's joints bend by a few hundredths of a
-// radian each, so most angles take the Taylor series (|a| <= 0.5: the first
-// omitted terms, a^17/17! and a^18/18!, are below 1e-20, under half an ulp);
-// it is cheaper than libm's sincos and gives 1 - cos a with no
-// cancellation. Larger angles (the revolute input) go to libm.
-inline void small_angle_sin_omc(double a, double* sin_a, double* one_minus_cos_a) {
-  if (std::abs(a) <= 0.5) {
-    const double x2 = a * a;
-    *sin_a = a * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880 +
-             x2 * (-1.0 / 39916800 + x2 * (1.0 / 6227020800.0 + x2 * (-1.0 / 1307674368000.0))))))));
-    *one_minus_cos_a = x2 * (0.5 + x2 * (-1.0 / 24 + x2 * (1.0 / 720 + x2 * (-1.0 / 40320 + x2 * (1.0 / 3628800 +
-                       x2 * (-1.0 / 479001600.0 + x2 * (1.0 / 87178291200.0 + x2 * (-1.0 / 20922789888000.0))))))));
-    return;
-  }
-  const double s = std::sin(a), c = std::cos(a);
-  *sin_a = s;
-  *one_minus_cos_a = c > 0.0 ? s * s / (1.0 + c) : 1.0 - c;
-}
-
-}  // namespace
 
 void limb_forward_kinematics(const LimbChain& chain, const Eigen::Ref<const Eigen::VectorXd>& joints,
                              LimbKinematics* out) {
@@ -130,31 +109,47 @@ Vec2 limb_tip_point_third_derivative(const LimbKinematics& kin, int i, int k, in
 
 void limb_tip_force_hessian_gradient(const LimbKinematics& kin, const Vec2& f,
                                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> g) {
+  const auto& J = kin.spatial_jacobian;
+  const int m = static_cast<int>(J.cols());
+  for (int c = 0; c < m; ++c) {  // the shells, held in g
+    double one = J(2, c) * P(c, c);
+    for (int i = 0; i < c; ++i) one += J(2, i) * (P(i, c) + P(c, i));
+    g(c) = one;
+  }
+  limb_tip_force_hessian_gradient_from_shells(kin, f, g, g);
+}
+
+void limb_tip_force_hessian_gradient_from_shells(const LimbKinematics& kin, const Vec2& f,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& shells,
+                                                 Eigen::Ref<Eigen::VectorXd> g) {
   // f . d^3 p_tip/(i, k, a) = omega_r omega_s h_c with h_c = -f . d_c, c the
-  // largest index and {r, s} the rest. Grouping the pairs (i, k) by their
-  // largest index c (the "shells" of P),
-  //   one_c = sum_{max(i,k)=c} omega_min(i,k) P(i, k),
-  // a pair before a contributes h_a omega_c one_c, a pair not before it
-  // omega_a h_c one_c:
+  // largest index and {r, s} the rest. With the pairs (i, k) grouped by
+  // their largest index c (the shells of P), a pair before a contributes
+  // h_a omega_c one_c, a pair not before it omega_a h_c one_c:
   //   g(a) = h_a sum_{c<a} omega_c one_c + omega_a (h_a one_a + sum_{c>a} h_c one_c).
+  // shells(a) is read before g(a) is written, so the two may alias.
   const auto& J = kin.spatial_jacobian;
   const int m = static_cast<int>(J.cols());
   const Vec2 tp = perp(kin.tip.t);
   auto h = [&](int c) { return -f.dot(tip_point_derivative(J, tp, c)); };
   double after = 0.0;  // sum_{c>a} h_c one_c, all c first
-  for (int c = 0; c < m; ++c) {
-    double one = J(2, c) * P(c, c);
-    for (int i = 0; i < c; ++i) one += J(2, i) * (P(i, c) + P(c, i));
-    g(c) = one;  // held in g until a = c is reached
-    after += h(c) * one;
-  }
+  for (int c = 0; c < m; ++c) after += h(c) * shells(c);
   double before = 0.0;  // sum_{c<a} omega_c one_c
   for (int a = 0; a < m; ++a) {
-    const double one = g(a), ha = h(a);
+    const double one = shells(a), ha = h(a);
     after -= ha * one;
     g(a) = ha * before + J(2, a) * (ha * one + after);
     before += J(2, a) * one;
   }
+}
+
+Vec2 limb_tip_force_hessian_contraction(const LimbKinematics& kin, const Eigen::Ref<const Eigen::VectorXd>& shells) {
+  // limb_tip_force_hessian: H(e, l) = omega_e (f . perp(v_l) - omega_l f . p_tip), e <= l;
+  // summed against P, the pairs with larger index l give shells(l) times that bracket.
+  const auto& J = kin.spatial_jacobian;
+  Vec2 s = Vec2::Zero();
+  for (int l = 0; l < J.cols(); ++l) s += shells(l) * (perp(J.col(l).head<2>()) - J(2, l) * kin.tip.t);
+  return s;
 }
 
 void limb_tip_point_jacobian_gradient(const LimbKinematics& kin,

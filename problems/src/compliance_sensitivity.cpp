@@ -2,9 +2,14 @@
 
 #include <cmath>
 
+#include <array>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
+#include "ppcm/problems/chain_hessian.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 
 namespace ppcm {
@@ -41,44 +46,102 @@ void equilibrate(const Eigen::MatrixXd& M, Eigen::VectorXd& D, Eigen::VectorXd& 
   for (int i = 0; i < N; ++i) D(i) = std::exp2(std::round(std::log2(D(i))));
 }
 
+// Relative thresholds of the structured path, as in the structured
+// equilibrium analysis (equilibrium_analysis.cpp): sigma_min/sigma_max of
+// A_theta_j below 1e-6 (straight strips), or an eigenvalue of M_j or S below
+// 1e-10 of the largest, leaves the decision to the dense path.
+constexpr double kStructuredRankRatio = 1e-6;
+constexpr double kStructuredRegularity = 1e-10;
+
+// W = M^-1 [B; 0] in blocks: the pose rows (C before symmetrising), and
+// per limb the multiplier rows and the passive-joint rows.
+struct KktColumns {
+  Eigen::Matrix3d pose;
+  std::array<Eigen::Matrix3d, kNumLimbs> lambda;
+  std::array<Eigen::Matrix<double, Eigen::Dynamic, 3>, kNumLimbs> theta;  // np x 3
+};
+
 // Per-thread workspace, reused between calls: at n = 80, zeroing the fresh
 // pages of a new N x N matrix (0.5 MB) cost as much as its LU (measured).
 struct Workspace {
-  Eigen::MatrixXd M;  // the KKT matrix, equilibrated and factorised in place
+  EnergyData d;  // without its m x m scratch unless the dense path runs
+  KktColumns w;
+  std::array<SemiseparableMatrix, kNumLimbs> H;
+  std::array<SemiseparableLdlt, kNumLimbs> ldlt;
+  std::array<Eigen::Matrix3d, kNumLimbs> Minv_A_pose;  // M_j^-1 A_pj
+  Eigen::MatrixXd M;  // the dense KKT matrix, equilibrated and factorised in place
   Eigen::VectorXd D, r;
-  Eigen::MatrixXd rhs, W;                           // D [B; 0], M^-1 [B; 0]
-  Eigen::MatrixXd P;                                // W_theta G W_theta^T, chain-sized
-  Eigen::Matrix<double, 2, Eigen::Dynamic> Q;       // tip-point rows of the multiplier-joint blocks
-  Eigen::VectorXd g_hessian, g_jacobian;
+  Eigen::MatrixXd rhs, W;  // D [B; 0], M^-1 [B; 0]
+  Eigen::VectorXd shells, g_hessian, g_jacobian;
+  Eigen::Matrix<double, 2, Eigen::Dynamic> Q;  // tip-point rows of the multiplier-joint blocks
+  Eigen::VectorXd x, g;                        // energy-form variables; one gradient
 };
 
-}  // namespace
+Workspace& workspace() {
+  thread_local Workspace ws;
+  return ws;
+}
 
-bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
-                            const Eigen::Matrix3d* G, Eigen::VectorXd* gradient) {
-  using Eigen::MatrixXd;
-  const InverseLayout& L = problem.layout();
-  if (y.size() != L.size() || !y.allFinite()) return false;
-  const int np = L.np;
-
-  // The energy form at the inputs of y, its variables x = (theta, pose).
-  const EnergyEquilibrium energy(problem.model(), problem.inputs_of(y), problem.load());
-  const EnergyLayout& E = energy.layout();
-  const int nx = E.size();
-  const int N = nx + EnergyLayout::kNumConstraints;
-  Eigen::VectorXd x(nx);
-  x.head(3 * np) = y.segment(L.theta(0), 3 * np);
-  x.tail<3>() = problem.pose();
-  EnergyData d = energy.make_data();
-  if (!energy.evaluate_constraints(x, nullptr, d)) return false;
-  Eigen::Matrix<double, 9, 1> lambda;  // tip wrenches about the tip, from F_j
+void size_energy_data(const EnergyEquilibrium& energy, EnergyData* d) {
+  const int m = energy.chain(0).num_joints(), np = energy.layout().np;
   for (int j = 0; j < kNumLimbs; ++j) {
-    const Eigen::Vector3d F = y.segment<3>(L.wrench(j));
-    lambda.segment<3>(3 * j) << F(0), F(1), F(2) - se2::cross(d.kin[j].tip.t, F.head<2>());
+    d->joints[j].resize(m);
+    d->kin[j].resize(m);
+    d->A_theta[j].resize(3, np);
   }
+  d->tip_jacobian.resize(2, m);
+}
+
+// The structured block elimination (see the header). False where it is not
+// to be trusted; the dense path then decides.
+bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd& x,
+                          const Eigen::Matrix<double, 9, 1>& lambda, Workspace& ws) {
+  const int np = energy.layout().np;
+  EnergyData& d = ws.d;
+  Eigen::Matrix3d S = energy.hessian_pose_block(x, lambda);
+  std::array<Eigen::LDLT<Eigen::Matrix3d>, kNumLimbs> M_ldlt;
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const Eigen::Matrix3d gram = d.A_theta[j] * d.A_theta[j].transpose();
+    const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
+    if (!(ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2))) return false;
+    limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), energy.chain(j).passive_stiffness, 1.0, &ws.H[j]);
+    ws.ldlt[j].resize(np, ws.H[j].rank());
+    if (!ws.ldlt[j].factorize(ws.H[j])) return false;
+    auto& X = ws.w.theta[j];  // X_j = H_j^-1 A_j^T first
+    X = d.A_theta[j].transpose();
+    for (int c = 0; c < 3; ++c) ws.ldlt[j].solve_in_place(X.col(c));
+    Eigen::Matrix3d M = d.A_theta[j] * X;
+    M = 0.5 * (M + M.transpose()).eval();
+    const Eigen::Vector3d me = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
+    if (!me.allFinite() || !(me.cwiseAbs().minCoeff() > kStructuredRegularity * me.cwiseAbs().maxCoeff())) return false;
+    M_ldlt[j].compute(M);
+    ws.Minv_A_pose[j] = M_ldlt[j].solve(d.A_pose[j]);
+    S += d.A_pose[j].transpose() * ws.Minv_A_pose[j];
+  }
+  S = 0.5 * (S + S.transpose()).eval();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);
+  const Eigen::Vector3d ev = eig.eigenvalues();
+  if (!ev.allFinite() || !(ev.cwiseAbs().minCoeff() > kStructuredRegularity * ev.cwiseAbs().maxCoeff())) return false;
+  ws.w.pose = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  for (int j = 0; j < kNumLimbs; ++j) {
+    ws.w.lambda[j] = ws.Minv_A_pose[j] * ws.w.pose;
+    ws.w.theta[j] = -ws.w.theta[j] * ws.w.lambda[j];  // -X_j W_lambda_j
+  }
+  return ws.w.pose.allFinite();
+}
+
+// The dense reference: LU of the equilibrated KKT matrix. Needs d's scratch.
+bool solve_kkt_dense(const EnergyEquilibrium& energy, const Eigen::VectorXd& x,
+                     const Eigen::Matrix<double, 9, 1>& lambda, Workspace& ws) {
+  using Eigen::MatrixXd;
+  const EnergyLayout& E = energy.layout();
+  const int np = E.np, nx = E.size();
+  const int N = nx + EnergyLayout::kNumConstraints;
+  EnergyData& d = ws.d;
+  const int m = energy.chain(0).num_joints();
+  d.scratch.resize(m, m);
 
   // M = [[H, A^T], [A, 0]]; the limb and pose blocks of H straight into M.
-  thread_local Workspace ws;
   MatrixXd& M = ws.M;
   M.setZero(N, N);
   for (int j = 0; j < kNumLimbs; ++j) {
@@ -98,56 +161,130 @@ bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::Vect
   const Eigen::PartialPivLU<Eigen::Ref<MatrixXd>> lu(M);  // in place
   if (!(lu.rcond() >= kMinReciprocalCondition)) return false;
 
-  // W = M^-1 [B; 0] (N x 3); its pose rows are C.
   ws.rhs.setZero(N, 3);
   ws.rhs.block<3, 3>(E.pose(), 0) = D.segment<3>(E.pose()).asDiagonal();
   MatrixXd& W = ws.W;
   W.noalias() = lu.solve(ws.rhs);
   W.array().colwise() *= D.array();
   if (!W.allFinite()) return false;
-  const Eigen::Matrix3d Cw = W.middleRows<3>(E.pose());
-  if (C) *C = 0.5 * (Cw + Cw.transpose());
-  if (!G || !gradient) return true;
-
-  // d<G, C>/dy_k = -<P, dM/dy_k> with P = W G W^T. Only three parts of P
-  // meet a varying part of M: the joint block P_theta,theta of each limb
-  // (H_j = K_p - f_j . d^2 p_tip), the pose corner (H_phi,phi =
-  // -sum f_j . R a_j), and the multiplier-joint blocks of both triangles
-  // (A_j's tip-point rows), which sum to Q_j = W_lambda (G + G^T) W_theta^T.
-  // The inputs q_j translate the whole chain and change neither H nor A;
-  // psi_j is joint 1 of the chain, before every passive joint. The pose is
-  // fixed, and F_j's moment does not enter M (the tip angle is linear in theta).
-  gradient->setZero(L.size());
-  const Eigen::Matrix3d Gs = *G + G->transpose();
-  const double P_phiphi = (Cw * (*G) * Cw.transpose())(2, 2);
-  const Eigen::Matrix2d R = Eigen::Rotation2D<double>(problem.pose()(2)).toRotationMatrix();
-  const int m = energy.chain(0).num_joints();
-  MatrixXd& P = ws.P;
-  P.setZero(m, m);  // over the chain's joints; the actuated ones stay 0
-  auto& Q = ws.Q;
-  Q.setZero(2, m);
-  Eigen::VectorXd& g_hessian = ws.g_hessian;
-  Eigen::VectorXd& g_jacobian = ws.g_jacobian;
-  g_hessian.resize(m);
-  g_jacobian.resize(m);
+  ws.w.pose = W.middleRows<3>(E.pose());
   for (int j = 0; j < kNumLimbs; ++j) {
-    const auto W_theta = W.middleRows(E.theta(j), np);
-    const auto W_lambda = W.middleRows<3>(nx + E.constraint_row(j));
-    P.bottomRightCorner(np, np).noalias() = W_theta * (*G) * W_theta.transpose();
-    Q.rightCols(np).noalias() = (W_lambda * Gs * W_theta.transpose()).topRows<2>();
+    ws.w.lambda[j] = W.middleRows<3>(nx + E.constraint_row(j));
+    ws.w.theta[j] = W.middleRows(E.theta(j), np);
+  }
+  return true;
+}
+
+// d<G, C>/dy_k = -<P, dM/dy_k> with P = W G W^T. Only three parts of P
+// meet a varying part of M: the joint block P_theta,theta of each limb
+// (H_j = K_p - f_j . d^2 p_tip), the pose corner (H_phi,phi =
+// -sum f_j . R a_j), and the multiplier-joint blocks of both triangles
+// (A_j's tip-point rows), which sum to Q_j = W_lambda (G + G^T) W_theta^T.
+// The inputs q_j translate the whole chain and change neither H nor A;
+// psi_j is joint 1 of the chain, before every passive joint. The pose is
+// fixed, and F_j's moment does not enter M (the tip angle is linear in theta).
+void contract(const InverseEquilibrium& problem, const EnergyEquilibrium& energy,
+              const Eigen::Matrix<double, 9, 1>& lambda, const Eigen::Matrix3d& G, Workspace& ws,
+              Eigen::Ref<Eigen::VectorXd> gradient) {
+  const InverseLayout& L = problem.layout();
+  const int np = L.np;
+  const int m = energy.chain(0).num_joints(), first = m - np;  // chain index of passive joint 0
+  const KktColumns& w = ws.w;
+  gradient.setZero();
+  const Eigen::Matrix3d Gs = G + G.transpose();
+  const double P_phiphi = (w.pose * G * w.pose.transpose())(2, 2);
+  const Eigen::Matrix2d R = Eigen::Rotation2D<double>(problem.pose()(2)).toRotationMatrix();
+  ws.shells.setZero(m);  // the actuated joints' rows of W are 0
+  ws.Q.setZero(2, m);
+  ws.g_hessian.resize(m);
+  ws.g_jacobian.resize(m);
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const LimbKinematics& kin = ws.d.kin[j];
+    const auto& U = w.theta[j];  // P_theta,theta = U G U^T
+    // shells(c) = omega_c u_c^T G u_c + s_c^T (G + G^T) u_c, s_c = sum_{i<c} omega_i u_i.
+    Eigen::RowVector3d s = Eigen::RowVector3d::Zero();
+    for (int i = 0; i < np; ++i) {
+      const double omega = kin.spatial_jacobian(2, first + i);
+      const Eigen::RowVector3d u = U.row(i);
+      ws.shells(first + i) = omega * u.dot(u * G.transpose()) + s.dot(u * Gs.transpose());
+      s += omega * u;
+    }
+    ws.Q.rightCols(np).noalias() = (w.lambda[j].topRows<2>() * Gs) * U.transpose();
     const se2::Vec2 f = lambda.segment<2>(3 * j);
     // Joints (psi and theta): dH_j = -d(f . d^2 p_tip), dA_j = d(d p_tip).
-    limb_tip_force_hessian_gradient(d.kin[j], f, P, g_hessian);
-    limb_tip_point_jacobian_gradient(d.kin[j], Q, g_jacobian);
-    (*gradient)(2 * j + 1) = g_hessian(1) - g_jacobian(1);
-    gradient->segment(L.theta(j), np) = g_hessian.tail(np) - g_jacobian.tail(np);
+    limb_tip_force_hessian_gradient_from_shells(kin, f, ws.shells, ws.g_hessian);
+    limb_tip_point_jacobian_gradient(kin, ws.Q, ws.g_jacobian);
+    gradient(2 * j + 1) = ws.g_hessian(1) - ws.g_jacobian(1);
+    gradient.segment(L.theta(j), np) = ws.g_hessian.tail(np) - ws.g_jacobian.tail(np);
     // Tip force: H_j and the pose corner are linear in f.
     const se2::Vec2 Ra = R * problem.model().attachments[j];
-    for (int c = 0; c < 2; ++c) {
-      limb_tip_force_hessian(d.kin[j], se2::Vec2::Unit(c), d.scratch);
-      (*gradient)(L.wrench(j) + c) = P.cwiseProduct(d.scratch).sum() + P_phiphi * Ra(c);
-    }
+    const se2::Vec2 tf = limb_tip_force_hessian_contraction(kin, ws.shells);
+    for (int c = 0; c < 2; ++c) gradient(L.wrench(j) + c) = tf(c) + P_phiphi * Ra(c);
   }
+}
+
+// The energy form at y, its constraints evaluated, the multipliers, and W.
+// False where M is singular (or y is not a valid point).
+bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, AnalysisMethod method,
+              const EnergyEquilibrium& energy, Eigen::VectorXd& x, Eigen::Matrix<double, 9, 1>& lambda,
+              Workspace& ws, bool* structured = nullptr) {
+  const InverseLayout& L = problem.layout();
+  const int np = L.np;
+  x.resize(energy.layout().size());
+  x.head(3 * np) = y.segment(L.theta(0), 3 * np);
+  x.tail<3>() = problem.pose();
+  size_energy_data(energy, &ws.d);
+  if (!energy.evaluate_constraints(x, nullptr, ws.d)) return false;
+  for (int j = 0; j < kNumLimbs; ++j) {  // tip wrenches about the tip, from F_j
+    const Eigen::Vector3d F = y.segment<3>(L.wrench(j));
+    lambda.segment<3>(3 * j) << F(0), F(1), F(2) - se2::cross(ws.d.kin[j].tip.t, F.head<2>());
+  }
+  const bool fast = method == AnalysisMethod::kAutomatic && np > 3 && solve_kkt_structured(energy, x, lambda, ws);
+  if (structured) *structured = fast;
+  return fast || solve_kkt_dense(energy, x, lambda, ws);
+}
+
+}  // namespace
+
+bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                            const Eigen::Matrix3d* G, Eigen::VectorXd* gradient, AnalysisMethod method) {
+  const InverseLayout& L = problem.layout();
+  if (y.size() != L.size() || !y.allFinite()) return false;
+  const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
+  Workspace& ws = workspace();
+  Eigen::Matrix<double, 9, 1> lambda;
+  if (!solve_at(problem, y, method, energy, ws.x, lambda, ws)) return false;
+  if (C) *C = 0.5 * (ws.w.pose + ws.w.pose.transpose());
+  if (!G || !gradient) return true;
+  gradient->resize(L.size());
+  contract(problem, energy, lambda, *G, ws, *gradient);
+  return true;
+}
+
+bool compliance_jacobian(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                         Eigen::MatrixXd* D, AnalysisMethod method, bool* structured) {
+  const InverseLayout& L = problem.layout();
+  if (y.size() != L.size() || !y.allFinite()) return false;
+  const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
+  Workspace& ws = workspace();
+  Eigen::Matrix<double, 9, 1> lambda;
+  if (!solve_at(problem, y, method, energy, ws.x, lambda, ws, structured)) return false;
+  if (C) *C = 0.5 * (ws.w.pose + ws.w.pose.transpose());
+  if (!D) return true;
+  // The six distinct entries with the symmetric unit weights (e_a e_b^T +
+  // e_b e_a^T)/2, each copied to its mirror row.
+  D->resize(9, L.size());
+  Eigen::VectorXd& g = ws.g;
+  g.resize(L.size());
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b) {
+      Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+      G(a, b) += 0.5;
+      G(b, a) += 0.5;
+      contract(problem, energy, lambda, G, ws, g);
+      D->row(a + 3 * b) = g.transpose();
+      D->row(b + 3 * a) = g.transpose();
+    }
   return true;
 }
 

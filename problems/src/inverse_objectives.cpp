@@ -97,26 +97,6 @@ bool positive_compliance(const InverseEquilibrium& p, const Eigen::VectorXd& y, 
   return llt->info() == Eigen::Success;
 }
 
-// dC/dy, 9 x layout.size(), row a + 3b (vec(C), column-major) = dC_ab/dy:
-// the six distinct entries from compliance_sensitivity with the symmetric
-// unit weights (e_a e_b^T + e_b e_a^T)/2, each copied to its mirror row.
-// Then d<G, C>/dy = vec(G)^T D for any G. False where compliance_sensitivity is.
-bool compliance_jacobian(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::MatrixXd* D) {
-  D->resize(9, p.layout().size());
-  Eigen::Matrix3d C;
-  Eigen::VectorXd g;
-  for (int a = 0; a < 3; ++a)
-    for (int b = a; b < 3; ++b) {
-      Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
-      G(a, b) += 0.5;
-      G(b, a) += 0.5;
-      if (!compliance_sensitivity(p, y, &C, &G, &g)) return false;
-      D->row(a + 3 * b) = g.transpose();
-      D->row(b + 3 * a) = g.transpose();
-    }
-  return true;
-}
-
 }  // namespace
 
 StiffnessMismatch stiffness_mismatch(const Eigen::Matrix3d& K, const Eigen::Matrix3d& target) {
@@ -192,7 +172,7 @@ class TargetStiffnessObjective final : public InverseObjective {
     Eigen::Map<Eigen::Matrix3d>(r->data()) = kSqrt2 * (T_ * K * T_ - Eigen::Matrix3d::Identity());
     if (J) {
       Eigen::MatrixXd D;
-      if (!compliance_jacobian(p, y, &D)) return false;
+      if (!compliance_jacobian(p, y, nullptr, &D)) return false;
       const Eigen::Matrix3d P = T_ * K, Q = K * T_;
       Eigen::Matrix<double, 9, 9> A;
       for (int a = 0; a < 3; ++a)
@@ -258,7 +238,7 @@ class MaxStiffnessObjective final : public InverseObjective {
     *r = kSqrt2 * w;
     if (J) {
       Eigen::MatrixXd D;
-      if (!compliance_jacobian(p, y, &D)) return false;
+      if (!compliance_jacobian(p, y, nullptr, &D)) return false;
       const Eigen::Matrix3d L_inv = L.triangularView<Eigen::Lower>().solve(Eigen::Matrix3d::Identity());
       J->resize(3, D.cols());
       for (int k = 0; k < D.cols(); ++k) {

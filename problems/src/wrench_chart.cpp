@@ -4,6 +4,8 @@
 
 #include <Eigen/LU>
 
+#include "ppcm/core/small_angle.hpp"
+
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/problems/inverse_equilibrium.hpp"
 
@@ -52,8 +54,12 @@ void WrenchChart::shoot_limb(int j, const Eigen::Vector3d& F, bool with_jacobian
     dp(0, 3) = dp(1, 4) = 1.0;
     dbeta(5) = 1.0;
   }
+  // e = (cos beta, sin beta) by one rotation product per joint, with the
+  // joint's small angle through small_angle_sin_omc: libm's sincos per
+  // joint was a third of a global search's time (perf).
+  double cb = std::cos(beta), sb = std::sin(beta);
   for (int i = n - 1; i >= 0; --i) {
-    const Vec2 e = se2::unit(beta), e_perp = se2::perp(e);
+    const Vec2 e(cb, sb), e_perp = se2::perp(e);
     const int k = passive_revolute_index(manipulator_->model.discretization, i);
     double length = (i == n - 1) ? 0.5 * l : l;
     if (axial) {
@@ -87,8 +93,13 @@ void WrenchChart::shoot_limb(int j, const Eigen::Vector3d& F, bool with_jacobian
       dbeta -= dtheta;
     }
     beta -= theta;
+    double st, omc;
+    small_angle_sin_omc(theta, &st, &omc);
+    const double ct = 1.0 - omc, cn = cb * ct + sb * st;  // rotation by -theta
+    sb = sb * ct - cb * st;
+    cb = cn;
   }
-  const Vec2 e = se2::unit(beta);
+  const Vec2 e(cb, sb);
   if (with_jacobian) dp -= 0.5 * l * se2::perp(e) * dbeta;
   p -= 0.5 * l * e;
 

@@ -63,6 +63,19 @@ se2::Vec2 limb_tip_point_third_derivative(const LimbKinematics& kin, int i, int 
 void limb_tip_force_hessian_gradient(const LimbKinematics& kin, const se2::Vec2& f,
                                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> g);
 
+// Both contractions with P need P only through its shells, grouped by the
+// larger index c of each pair (i, k):
+//   shells(c) = omega_c P(c, c) + sum_{i<c} omega_i (P(i, c) + P(c, i)).
+// A P of low rank (U G U^T) has them in O(m) from prefix sums of omega_i u_i,
+// so that the compliance gradient needs no m x m matrix (issue 11).
+// The gradient above from the shells, O(m); g may be the shells' own vector.
+void limb_tip_force_hessian_gradient_from_shells(const LimbKinematics& kin, const se2::Vec2& f,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& shells,
+                                                 Eigen::Ref<Eigen::VectorXd> g);
+// s with <P, limb_tip_force_hessian(f)> = f . s for every f:
+//   s = sum_c shells(c) (perp(v_c) - omega_c p_tip). O(m).
+se2::Vec2 limb_tip_force_hessian_contraction(const LimbKinematics& kin, const Eigen::Ref<const Eigen::VectorXd>& shells);
+
 // g(a) = d/d theta_a sum_i Q.col(i) . d p_tip/d theta_i with Q (2 x m) held:
 // the joint gradient of <Q, limb_tip_point_jacobian>. O(m).
 void limb_tip_point_jacobian_gradient(const LimbKinematics& kin,

@@ -1,0 +1,27 @@
+// sin and 1 - cos of the small angles of a strip's joints, without libm.
+#pragma once
+
+#include <cmath>
+
+namespace ppcm {
+
+// sin a and 1 - cos a. A strip's joints bend by a few hundredths of a
+// radian each, so most angles take the Taylor series (|a| <= 0.5: the first
+// omitted terms, a^17/17! and a^18/18!, are below 1e-20, under half an ulp);
+// it is cheaper than libm's sincos and gives 1 - cos a with no
+// cancellation. Larger angles (the revolute input) go to libm.
+inline void small_angle_sin_omc(double a, double* sin_a, double* one_minus_cos_a) {
+  if (std::abs(a) <= 0.5) {
+    const double x2 = a * a;
+    *sin_a = a * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880 +
+             x2 * (-1.0 / 39916800 + x2 * (1.0 / 6227020800.0 + x2 * (-1.0 / 1307674368000.0))))))));
+    *one_minus_cos_a = x2 * (0.5 + x2 * (-1.0 / 24 + x2 * (1.0 / 720 + x2 * (-1.0 / 40320 + x2 * (1.0 / 3628800 +
+                       x2 * (-1.0 / 479001600.0 + x2 * (1.0 / 87178291200.0 + x2 * (-1.0 / 20922789888000.0))))))));
+    return;
+  }
+  const double s = std::sin(a), c = std::cos(a);
+  *sin_a = s;
+  *one_minus_cos_a = c > 0.0 ? s * s / (1.0 + c) : 1.0 - c;
+}
+
+}  // namespace ppcm
