@@ -12,6 +12,7 @@
 // and still exposes any wrong entry larger than 1e-7 (the smallest
 // non-zero entries here, e.g. K_J terms of a 1 N force times a 0.0125 m lever,
 // are ~1e-2).
+#include <algorithm>
 #include <functional>
 #include <cmath>
 #include <random>
@@ -27,6 +28,7 @@
 #include "ppcm/core/limb_kinematics.hpp"
 #include "ppcm/core/model.hpp"
 #include "ppcm/core/se2.hpp"
+#include "ppcm/core/small_angle.hpp"
 
 namespace {
 
@@ -296,6 +298,35 @@ TEST(LimbKinematics, TipForceHessian) {
       }
     }
   }
+}
+
+// The kinematics' sin a and 1 - cos a against long double references
+// (1 - cos a as 2 sin^2(a/2), free of cancellation) on both branches: the
+// series (|a| <= 0.5) and libm beyond. Measured, in ulp (2^-52 relative):
+// 1.5 on the series in Estrin's form (1.2 in Horner's), 2.0 on the libm
+// branch (s^2 / (1 + c)); 4 ulp is the bound. A wrong or missing
+// coefficient shows as 1e-12 relative (the a^15 term at 0.5) or far more.
+TEST(SmallAngle, SinAndOneMinusCosAreCorrectlyRoundedToAFewUlp) {
+  double worst = 0;
+  for (int i = -2000; i <= 2000; ++i) {
+    const double a = 0.7 * i / 2000.0 + 1e-4 * std::sin(3.1 * i);  // covers 0, tiny, and both branches
+    double s, omc;
+    ppcm::small_angle_sin_omc(a, &s, &omc);
+    const long double al = a, half = std::sin(al / 2);
+    const long double s_ref = std::sin(al), omc_ref = 2 * half * half;
+    if (a == 0.0) {
+      EXPECT_EQ(s, 0.0);
+      EXPECT_EQ(omc, 0.0);
+      continue;
+    }
+    const double ulp = 2.220446049250313e-16;
+    const double es = double(std::abs((s - s_ref) / s_ref)) / ulp;
+    const double ec = double(std::abs((omc - omc_ref) / omc_ref)) / ulp;
+    EXPECT_LE(es, 4.0) << "sin at a = " << a;
+    EXPECT_LE(ec, 4.0) << "1 - cos at a = " << a;
+    worst = std::max({worst, es, ec});
+  }
+  RecordProperty("worst_ulp", std::to_string(worst));
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // deadline that has passed and says so (kTimeLimit), the drivers return no
 // answer or the best point so far, and inputs or poses no configuration can
 // reach are refused before any solve.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -114,6 +115,7 @@ TEST(TimeLimit, InverseSolvesPastTheirDeadlineSaySoWithoutAnAnswer) {
   const auto stiff = make_objective("max-stiffness", m, args);
   if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
   o.solver = "";
+  clear_redundancy_cache();  // a sampling of this pose cached by an earlier test in this process would be reused
   const InverseResult global = solve_inverse(m, pose, Wrench::Zero(), *stiff, o);
   EXPECT_EQ(global.report.status, SolveStatus::kTimeLimit) << global.report.message;
   ASSERT_TRUE(global.global.has_value());
@@ -131,14 +133,19 @@ TEST(TimeLimit, AGlobalSearchCutShortReturnsAStableSampleAtThePose) {
   args.direction = Eigen::Vector3d::UnitX();
   const auto stiff = make_objective("max-stiffness", m, args);
   clear_redundancy_cache();
-  // The sampling's own time, then a limit inside its refinement and polish.
+  // The whole search's time less its sampling's, then the same search again
+  // on the cached sampling with a limit a tenth of the way into its
+  // refinement and polish. (A limit after 1.5 x the sampling's time, with a
+  // fresh sampling, came too late once the O(n) compliance gradient made the
+  // refinement short, and the sampling's own noise moved it about.)
+  const auto t0 = std::chrono::steady_clock::now();
   const InverseResult full = solve_inverse(m, pose, Wrench::Zero(), *stiff, {});
+  const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(full.global.has_value());
-  const double sampling_s = full.global->sampling->time_s;
-  clear_redundancy_cache();
+  const double refine_s = std::max(0.0, total_s - full.global->sampling->time_s);
   InverseSolveOptions o;
-  o.global.use_cache = false;
-  o.deadline = Deadline::in(1.5 * sampling_s);
+  o.global.use_cache = true;  // the first solve's sampling
+  o.deadline = Deadline::in(0.1 * refine_s);
   const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), *stiff, o);
   if (r.report.status != SolveStatus::kTimeLimit) {
     GTEST_SKIP() << "the search ended before the deadline (" << to_string(r.report.status) << "): nothing to check";

@@ -78,8 +78,8 @@ void WrenchChart::shoot_limb(int j, const Eigen::Vector3d& F, bool with_jacobian
     }
     if (with_jacobian) dp -= length * e_perp * dbeta;
     p -= length * e;
-    const double kb = chain.passive_stiffness(k);
-    const double theta = (mO - se2::cross(p, f)) / kb;
+    const double inv_kb = 1.0 / chain.passive_stiffness(k);  // one division, not seven
+    const double theta = (mO - se2::cross(p, f)) * inv_kb;
     shot->passive(k) = theta;
     if (i == n / 2) shot->middle = p;
     if (with_jacobian) {
@@ -88,7 +88,7 @@ void WrenchChart::shoot_limb(int j, const Eigen::Vector3d& F, bool with_jacobian
       dtheta(0) += p.y();
       dtheta(1) -= p.x();
       dtheta(2) += 1.0;
-      dtheta /= kb;
+      dtheta *= inv_kb;
       shot->J_passive.row(k) = dtheta;
       dbeta -= dtheta;
     }
