@@ -21,6 +21,7 @@
 #include "ppcm/core/limb_chain.hpp"
 #include "ppcm/core/limb_kinematics.hpp"
 #include "ppcm/problems/compliance_sensitivity.hpp"
+#include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/inverse_equilibrium.hpp"
 #include "ppcm/problems/inverse_objectives.hpp"
@@ -136,6 +137,15 @@ TEST(TipPointDerivatives, ContractionsEqualTheTensorSums) {
       EXPECT_NEAR(g_h(a), sum_h, 1e-13) << "joint " << a;
       EXPECT_NEAR(g_a(a), sum_a, 1e-13) << "joint " << a;
     }
+    // The shells of P: the contraction with the tip-force Hessian is f . s.
+    VectorXd shells(n);
+    for (int c = 0; c < n; ++c) {
+      shells(c) = kin.spatial_jacobian(2, c) * P(c, c);
+      for (int i = 0; i < c; ++i) shells(c) += kin.spatial_jacobian(2, i) * (P(i, c) + P(c, i));
+    }
+    const se2::Vec2 s = limb_tip_force_hessian_contraction(kin, shells);
+    EXPECT_NEAR(s.x(), P.cwiseProduct(D2x).sum(), 1e-13);
+    EXPECT_NEAR(s.y(), P.cwiseProduct(D2y).sum(), 1e-13);
   }
 }
 
@@ -581,6 +591,100 @@ TEST(ComplianceSensitivity, StructuredEqualsDense) {
     }
   }
   RecordProperty("worst_relative_difference", sci(worst));
+}
+
+// C from a long-double LU (full pivoting) of the whole KKT matrix: the
+// reference near singular points, where both double paths lose digits.
+Eigen::Matrix3d long_double_compliance(const InverseEquilibrium& inv, const VectorXd& y) {
+  const InverseLayout& L = inv.layout();
+  const int np = L.np;
+  const EnergyEquilibrium energy(inv.manipulator(), inv.inputs_of(y), inv.load());
+  const EnergyLayout& E = energy.layout();
+  VectorXd x(E.size());
+  x.head(3 * np) = y.segment(L.theta(0), 3 * np);
+  x.tail<3>() = inv.pose();
+  EnergyData d = energy.make_data();
+  energy.evaluate_constraints(x, nullptr, d);
+  Eigen::Matrix<double, 9, 1> lambda;
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const Eigen::Vector3d F = y.segment<3>(L.wrench(j));
+    lambda.segment<3>(3 * j) << F(0), F(1), F(2) - se2::cross(d.kin[j].tip.t, F.head<2>());
+  }
+  MatrixXd H, A;
+  energy.lagrangian_hessian(x, lambda, 1.0, d, &H);
+  energy.constraint_jacobian(d, &A);
+  const int nx = E.size(), N = nx + 9;
+  using LongMatrix = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  LongMatrix M = LongMatrix::Zero(N, N);
+  M.topLeftCorner(nx, nx) = H.cast<long double>();
+  M.bottomLeftCorner(9, nx) = A.cast<long double>();
+  M.topRightCorner(nx, 9) = A.transpose().cast<long double>();
+  LongMatrix rhs = LongMatrix::Zero(N, 3);
+  rhs.block(E.pose(), 0, 3, 3).setIdentity();
+  // No rank threshold: near a singular point the default one (eps N) would
+  // call M singular and return another, smooth solution; a plain inverse
+  // keeps the pole of C that the double paths see.
+  Eigen::FullPivLU<LongMatrix> lu(M);
+  lu.setThreshold(0.0L);
+  const LongMatrix W = lu.solve(rhs);
+  const Eigen::Matrix3d C = W.block(E.pose(), 0, 3, 3).cast<double>();
+  return 0.5 * (C + C.transpose());
+}
+
+// Near a fold of the platform (the tip wrenches of an axial-joint
+// equilibrium scaled by s: S, and with it M, is singular near s = 24.8119
+// and 29.8480, where C has a pole, |C| from 0.08 up to 1e4), an answer must
+// still be C: where either path says true, C is within 1e-4 of the
+// long-double reference (the bound both claim: about 4 correct digits).
+// Measured: 3e-8 at worst for the O(n) path and 4e-9 for the dense LU,
+// both answering all the way into the poles. (The reference needs its
+// rank threshold off: with the default one the long-double LU called M
+// singular there and returned a smooth C, which made both paths look wrong
+// by orders of magnitude.)
+TEST(ComplianceSensitivity, AnswersNearAFoldAreAccurate) {
+  const std::vector<EquilibriumCase> cases = equilibrium_cases(20);
+  const auto it = std::find_if(cases.begin(), cases.end(), [](const EquilibriumCase& c) { return c.name == "example, axial"; });
+  ASSERT_NE(it, cases.end());
+  const Equilibrium e = solve(*it);
+  const InverseEquilibrium inv = inverse_at(e);
+  const VectorXd y_eq = inv.pack(e.forward.inputs(), e.state);
+  const InverseLayout& L = inv.layout();
+  int by_structured = 0, dense_answers = 0, dense_refusals = 0;
+  double worst = 0, worst_dense = 0, largest = 0;
+  for (double centre : {24.8119, 29.8480}) {
+    for (int k = -40; k <= 40; ++k) {
+      const double s = centre * (1 + 1e-6 * k * std::abs(k));  // dense near the centre, out to 1.6e-3
+      VectorXd y = y_eq;
+      y.segment(L.wrench(0), 9) *= s;
+      const Eigen::Matrix3d C_ref = long_double_compliance(inv, y);
+      largest = std::max(largest, C_ref.norm());
+      Eigen::Matrix3d C;
+      bool structured = false;
+      if (compliance_jacobian(inv, y, &C, nullptr, AnalysisMethod::kAutomatic, &structured)) {
+        by_structured += structured;
+        const double error = (C - C_ref).norm() / C_ref.norm();
+        worst = std::max(worst, error);
+        EXPECT_LT(error, 1e-4) << "s = " << s << (structured ? " (O(n) path)" : " (dense path)") << ": C =\n" << C
+                               << "\nreference =\n" << C_ref;
+      }
+      if (compliance_jacobian(inv, y, &C, nullptr, AnalysisMethod::kDense)) {
+        ++dense_answers;
+        const double error = (C - C_ref).norm() / C_ref.norm();
+        worst_dense = std::max(worst_dense, error);
+        EXPECT_LT(error, 1e-4) << "s = " << s << " (dense path): C =\n" << C << "\nreference =\n" << C_ref;
+      } else {
+        ++dense_refusals;
+      }
+    }
+  }
+  EXPECT_GT(by_structured, 0);
+  EXPECT_GT(dense_answers, 0);
+  EXPECT_GT(largest, 100.0);  // the scan reaches into the poles
+  RecordProperty("by_structured", by_structured);
+  RecordProperty("dense_answers", dense_answers);
+  RecordProperty("dense_refusals", dense_refusals);
+  RecordProperty("worst_relative_error", sci(worst));
+  RecordProperty("worst_relative_error_dense", sci(worst_dense));
 }
 
 // --- the singular straight configuration ------------------------------------------

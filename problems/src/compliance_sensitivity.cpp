@@ -99,7 +99,6 @@ bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd
   const int np = energy.layout().np;
   EnergyData& d = ws.d;
   Eigen::Matrix3d S = energy.hessian_pose_block(x, lambda);
-  std::array<Eigen::LDLT<Eigen::Matrix3d>, kNumLimbs> M_ldlt;
   for (int j = 0; j < kNumLimbs; ++j) {
     const Eigen::Matrix3d gram = d.A_theta[j] * d.A_theta[j].transpose();
     const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
@@ -114,8 +113,12 @@ bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd
     M = 0.5 * (M + M.transpose()).eval();
     const Eigen::Vector3d me = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
     if (!me.allFinite() || !(me.cwiseAbs().minCoeff() > kStructuredRegularity * me.cwiseAbs().maxCoeff())) return false;
-    M_ldlt[j].compute(M);
-    ws.Minv_A_pose[j] = M_ldlt[j].solve(d.A_pose[j]);
+    // M_j is symmetric but indefinite where the limb is unstable, and its
+    // diagonal spans the axial and bending compliances: a pivoted LU
+    // (backward stable; an eigen-decomposition inverse lost digits with
+    // axial joints, an LDL^T with diagonal pivoting is not meant for
+    // indefinite matrices).
+    ws.Minv_A_pose[j] = Eigen::PartialPivLU<Eigen::Matrix3d>(M).solve(d.A_pose[j]);
     S += d.A_pose[j].transpose() * ws.Minv_A_pose[j];
   }
   S = 0.5 * (S + S.transpose()).eval();

@@ -15,11 +15,11 @@ ChartWalker::ChartWalker(const WrenchChart& chart)
     : chart_(chart), point_(chart.make_point()), trial_(chart.make_point()),
       length_(chart.manipulator()->characteristic_length) {}
 
-bool ChartWalker::project(ChartWrenches* z, int max_iterations) {
+bool ChartWalker::project(ChartWrenches* z, int max_iterations, double tolerance) {
   const ChartWrenches& s = chart_.wrench_scale();
   if (!chart_.shoot(*z, true, &point_)) return false;
   double norm = point_.offsets.norm() / length_;
-  for (int it = 0; it < max_iterations && norm > kOnRailsTolerance; ++it) {
+  for (int it = 0; it < max_iterations && norm > tolerance; ++it) {
     const Eigen::Matrix<double, 3, 6> A = point_.J_offsets_z * s.asDiagonal() / length_;
     Vector6d dw = -A.transpose() * (A * A.transpose()).partialPivLu().solve(point_.offsets / length_);
     if (!dw.allFinite()) return false;
@@ -40,7 +40,7 @@ bool ChartWalker::project(ChartWrenches* z, int max_iterations) {
     if (!accepted) return false;
     norm = point_.offsets.norm() / length_;
   }
-  return norm <= kOnRailsTolerance;
+  return norm <= tolerance;
 }
 
 Eigen::Matrix<double, 6, 3> ChartWalker::tangent_basis() const {
@@ -76,17 +76,21 @@ bool ChartWalker::move_inputs(ChartWrenches* z, const Eigen::Matrix<double, 6, 1
   const Eigen::Matrix<double, 6, 1> target = metric(point_.inputs) + du;
   for (int step = 0; step < max_steps; ++step) {
     const Eigen::Matrix<double, 6, 1> remaining = target - metric(point_.inputs);
-    if (remaining.lpNorm<Eigen::Infinity>() <= tolerance) return true;
+    if (remaining.lpNorm<Eigen::Infinity>() <= tolerance) return project(z);  // tight at the end
     const Eigen::Matrix<double, 6, 3> T = tangent_basis();
-    Eigen::Vector3d a = (input_jacobian() * T).colPivHouseholderQr().solve(remaining);
+    const Eigen::Matrix<double, 6, 3> JT = input_jacobian() * T;
+    Eigen::Vector3d a = JT.colPivHouseholderQr().solve(remaining);
     if (!a.allFinite()) return false;
+    // The target is off this sheet (the rest is normal to its input image)
+    // and the steps have come to a stop: no further step reaches it.
+    if ((JT * a).lpNorm<Eigen::Infinity>() <= 0.1 * tolerance) return false;
     Eigen::Matrix<double, 6, 1> dw = T * a;
     const double size = dw.lpNorm<Eigen::Infinity>();
     if (size > kMaxScaledStep) dw *= kMaxScaledStep / size;
     bool moved = false;
     for (int half = 0; half < 3 && !moved; ++half, dw *= 0.5) {
       ChartWrenches zt = *z + s.cwiseProduct(dw);
-      if (project(&zt)) {
+      if (project(&zt, 10, kIntermediateTolerance)) {
         *z = zt;
         moved = true;
       }
@@ -96,7 +100,7 @@ bool ChartWalker::move_inputs(ChartWrenches* z, const Eigen::Matrix<double, 6, 1
       return false;
     }
   }
-  return (target - metric(point_.inputs)).lpNorm<Eigen::Infinity>() <= tolerance;
+  return (target - metric(point_.inputs)).lpNorm<Eigen::Infinity>() <= tolerance && project(z);
 }
 
 }  // namespace ppcm::drive_detail

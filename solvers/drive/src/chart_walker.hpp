@@ -13,6 +13,10 @@ namespace ppcm::drive_detail {
 // Projection tolerance on the offsets, in strip lengths (near round-off for
 // the positions of a 0.25 m strip summed over its joints).
 constexpr double kOnRailsTolerance = 1e-11;
+// The same for the intermediate points of a move along the set: the
+// Gauss-Newton converges quadratically, so from 1e-7 one more iteration
+// reaches kOnRailsTolerance at the end of the move.
+constexpr double kIntermediateTolerance = 1e-7;
 // Largest step in the scaled wrenches (EI/L^2, EI/L): the shooting map is
 // strongly nonlinear beyond a few units.
 constexpr double kMaxScaledStep = 2.0;
@@ -24,7 +28,7 @@ class ChartWalker {
   // Minimum-norm Gauss-Newton in the scaled wrenches onto the solution set
   // (the nearest point of it, to first order), with backtracking. Leaves
   // point() shot at z with its Jacobians. False if it does not get there.
-  bool project(ChartWrenches* z, int max_iterations = 10);
+  bool project(ChartWrenches* z, int max_iterations = 10, double tolerance = kOnRailsTolerance);
 
   // At point(): an orthonormal basis (6 x 3) of the solution set's tangent
   // space in the scaled wrenches, and d inputs / d scaled wrenches in the
