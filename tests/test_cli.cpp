@@ -366,12 +366,14 @@ TEST(Cli, EverySolvingCommandAnswersWithinItsTimeLimit) {
   };
   // Each takes longer without a limit: n = 5000 (the continuation, ~60 ms:
   // the solver stops itself), n = 1000 from a guessed pose (minutes: the
-  // hard stop answers), the global searches (~0.3 s and ~1 s).
+  // hard stop answers), the global searches (~50 ms and ~90 ms on the
+  // development machine; they were 0.3 s and 1 s before the O(n)
+  // compliance gradient, when their limits here were 0.05 and 0.1 s).
   const std::vector<Case> cases = {
       {"forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 5000", 0.01},
       {"forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 1000 --guess-pose 0,0.2,0", 0.5},
-      {"inverse --pose 0.01,0.24,0.05 --objective target-stiffness --target-stiffness 800,0,0,0,30000,0,0,0,40", 0.05},
-      {"stiffness-range --pose 0.01,0.24,0.05", 0.1},
+      {"inverse --pose 0.01,0.24,0.05 --objective target-stiffness --target-stiffness 800,0,0,0,30000,0,0,0,40", 0.005},
+      {"stiffness-range --pose 0.01,0.24,0.05", 0.01},
   };
   for (const Case& c : cases) {
     double seconds = 0;

@@ -1,5 +1,7 @@
 #include "ppcm/problems/chain_hessian.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 
 namespace ppcm {
@@ -155,6 +157,22 @@ void SemiseparableLdlt::solve_in_place(Eigen::Ref<Eigen::VectorXd> x) const {
     x(k) -= gains_.col(k).dot(t);
     t += H.lower_u.col(k) * x(k);
   }
+}
+
+bool tip_held_solve(const SemiseparableMatrix& H, const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, double shift,
+                    SemiseparableLdlt* ldlt, Eigen::Matrix<double, Eigen::Dynamic, 3>* X, Eigen::Matrix3d* M) {
+  if (!ldlt->factorize(H, shift)) return false;
+  *X = A.transpose();
+  for (int c = 0; c < 3; ++c) ldlt->solve_in_place(X->col(c));
+  *M = A * *X;
+  *M = 0.5 * (*M + M->transpose()).eval();
+  return true;
+}
+
+bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A) {
+  const Eigen::Matrix3d gram = A * A.transpose();
+  const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
+  return ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2);
 }
 
 }  // namespace ppcm

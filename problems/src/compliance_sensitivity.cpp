@@ -46,11 +46,10 @@ void equilibrate(const Eigen::MatrixXd& M, Eigen::VectorXd& D, Eigen::VectorXd& 
   for (int i = 0; i < N; ++i) D(i) = std::exp2(std::round(std::log2(D(i))));
 }
 
-// Relative thresholds of the structured path, as in the structured
-// equilibrium analysis (equilibrium_analysis.cpp): sigma_min/sigma_max of
-// A_theta_j below 1e-6 (straight strips), or an eigenvalue of M_j or S below
-// 1e-10 of the largest, leaves the decision to the dense path.
-constexpr double kStructuredRankRatio = 1e-6;
+// As in the structured equilibrium analysis: a limb whose closure Jacobian
+// nearly loses rank (structured_rank_ok, chain_hessian.hpp), or an
+// eigenvalue of M_j or S below 1e-10 of the largest, leaves the decision to
+// the dense path.
 constexpr double kStructuredRegularity = 1e-10;
 
 // W = M^-1 [B; 0] in blocks: the pose rows (C before symmetrising), and
@@ -82,16 +81,6 @@ Workspace& workspace() {
   return ws;
 }
 
-void size_energy_data(const EnergyEquilibrium& energy, EnergyData* d) {
-  const int m = energy.chain(0).num_joints(), np = energy.layout().np;
-  for (int j = 0; j < kNumLimbs; ++j) {
-    d->joints[j].resize(m);
-    d->kin[j].resize(m);
-    d->A_theta[j].resize(3, np);
-  }
-  d->tip_jacobian.resize(2, m);
-}
-
 // The structured block elimination (see the header). False where it is not
 // to be trusted; the dense path then decides.
 bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd& x,
@@ -100,17 +89,11 @@ bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd
   EnergyData& d = ws.d;
   Eigen::Matrix3d S = energy.hessian_pose_block(x, lambda);
   for (int j = 0; j < kNumLimbs; ++j) {
-    const Eigen::Matrix3d gram = d.A_theta[j] * d.A_theta[j].transpose();
-    const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
-    if (!(ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2))) return false;
+    if (!structured_rank_ok(d.A_theta[j])) return false;
     limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), energy.chain(j).passive_stiffness, 1.0, &ws.H[j]);
     ws.ldlt[j].resize(np, ws.H[j].rank());
-    if (!ws.ldlt[j].factorize(ws.H[j])) return false;
-    auto& X = ws.w.theta[j];  // X_j = H_j^-1 A_j^T first
-    X = d.A_theta[j].transpose();
-    for (int c = 0; c < 3; ++c) ws.ldlt[j].solve_in_place(X.col(c));
-    Eigen::Matrix3d M = d.A_theta[j] * X;
-    M = 0.5 * (M + M.transpose()).eval();
+    Eigen::Matrix3d M;  // X_j = H_j^-1 A_j^T goes into W_theta_j first
+    if (!tip_held_solve(ws.H[j], d.A_theta[j], 0.0, &ws.ldlt[j], &ws.w.theta[j], &M)) return false;
     const Eigen::Vector3d me = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
     if (!me.allFinite() || !(me.cwiseAbs().minCoeff() > kStructuredRegularity * me.cwiseAbs().maxCoeff())) return false;
     // M_j is symmetric but indefinite where the limb is unstable, and its
@@ -141,8 +124,7 @@ bool solve_kkt_dense(const EnergyEquilibrium& energy, const Eigen::VectorXd& x,
   const int np = E.np, nx = E.size();
   const int N = nx + EnergyLayout::kNumConstraints;
   EnergyData& d = ws.d;
-  const int m = energy.chain(0).num_joints();
-  d.scratch.resize(m, m);
+  energy.size_data(&d);  // now with the scratch
 
   // M = [[H, A^T], [A, 0]]; the limb and pose blocks of H straight into M.
   MatrixXd& M = ws.M;
@@ -236,7 +218,7 @@ bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Analy
   x.resize(energy.layout().size());
   x.head(3 * np) = y.segment(L.theta(0), 3 * np);
   x.tail<3>() = problem.pose();
-  size_energy_data(energy, &ws.d);
+  energy.size_data(&ws.d, false);
   if (!energy.evaluate_constraints(x, nullptr, ws.d)) return false;
   for (int j = 0; j < kNumLimbs; ++j) {  // tip wrenches about the tip, from F_j
     const Eigen::Vector3d F = y.segment<3>(L.wrench(j));

@@ -17,15 +17,19 @@ EnergyEquilibrium::EnergyEquilibrium(const Model& model, const Inputs& inputs, c
 
 EnergyData EnergyEquilibrium::make_data() const {
   EnergyData d;
+  size_data(&d);
+  return d;
+}
+
+void EnergyEquilibrium::size_data(EnergyData* d, bool with_scratch) const {
   const int m = chain(0).num_joints();
   for (int j = 0; j < kNumLimbs; ++j) {
-    d.joints[j].resize(m);
-    d.kin[j].resize(m);
-    d.A_theta[j].resize(3, layout_.np);
+    d->joints[j].resize(m);
+    d->kin[j].resize(m);
+    d->A_theta[j].resize(3, layout_.np);
   }
-  d.scratch.resize(m, m);
-  d.tip_jacobian.resize(2, m);
-  return d;
+  if (with_scratch) d->scratch.resize(m, m);
+  d->tip_jacobian.resize(2, m);
 }
 
 double EnergyEquilibrium::energy(const Eigen::VectorXd& x) const {

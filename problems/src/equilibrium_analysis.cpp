@@ -121,11 +121,7 @@ struct LimbPencil {
   int count = 0;     // eigenvalues of Z^T H Z below shift
 
   bool evaluate(double s) {
-    if (!ldlt.factorize(H, s)) return false;
-    X = A->transpose();
-    for (int c = 0; c < 3; ++c) ldlt.solve_in_place(X.col(c));
-    M = *A * X;
-    M = 0.5 * (M + M.transpose()).eval();
+    if (!tip_held_solve(H, *A, s, &ldlt, &X, &M)) return false;
     M_eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
     if (!M_eigenvalues.allFinite()) return false;
     count = ldlt.negative_pivots() + static_cast<int>((M_eigenvalues.array() > 0).count()) - 3;
@@ -197,35 +193,23 @@ bool smallest_tip_held_eigenvalue(LimbPencil& p, double lo, double hi, int c_hi,
   return hi - lo <= tolerance(std::min(std::abs(lo), std::abs(hi)));
 }
 
-// Relative threshold on sigma_min(A_theta_j) / sigma_max below which the
-// structured path leaves a limb to the dense QR: far above kRankTolerance,
-// so that both agree on the rank (|R_33| / |R_11| >= sigma_3 / sigma_1 for a
-// pivoted QR), and sigma^2 from the Gram matrix is still accurate there.
-constexpr double kStructuredRankRatio = 1e-6;
-
 bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
                         const Eigen::Matrix<double, 9, 1>& lambda, EquilibriumAnalysis* out) {
   const int np = problem.layout().np;
   if (np <= 3) return false;  // no tip-held motion: the dense code's trivial case
-  // The data evaluate_constraints needs, without make_data's m x m scratch.
-  EnergyData d;
-  const int m = problem.chain(0).num_joints();
-  for (int j = 0; j < kNumLimbs; ++j) {
-    d.joints[j].resize(m);
-    d.kin[j].resize(m);
-    d.A_theta[j].resize(3, np);
-  }
-  d.tip_jacobian.resize(2, m);
+  // Per-thread workspace, reused between calls: at n = 5000 fresh buffers
+  // (about 1 MB, each a new mmap) cost as much in page faults as the
+  // analysis itself (measured).
+  thread_local EnergyData d;
+  thread_local std::array<LimbPencil, kNumLimbs> limbs;
+  problem.size_data(&d, false);
   problem.evaluate_constraints(x, nullptr, d);
 
-  std::array<LimbPencil, kNumLimbs> limbs;
   Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);  // W = I
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs[j];
     p.A = &d.A_theta[j];
-    const Eigen::Matrix3d gram = d.A_theta[j] * d.A_theta[j].transpose();
-    const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
-    if (!(ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2))) return false;
+    if (!structured_rank_ok(d.A_theta[j])) return false;
     limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), problem.chain(j).passive_stiffness, 1.0, &p.H);
     p.ldlt.resize(np, p.H.rank());
     p.X.resize(np, 3);

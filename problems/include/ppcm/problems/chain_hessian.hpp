@@ -86,4 +86,21 @@ class SemiseparableLdlt {
   bool ok_ = false;
 };
 
+// The tip-held system of one limb at a shift s, as the structured analysis
+// and the structured compliance gradient both need it: with the LDL^T of
+// H - s I (ldlt sized by resize() for H),
+//   X = (H - s I)^-1 A^T (n x 3),   M = A X (3 x 3, symmetrised).
+// False where the factor is not to be trusted (SemiseparableLdlt::factorize).
+bool tip_held_solve(const SemiseparableMatrix& H, const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, double shift,
+                    SemiseparableLdlt* ldlt, Eigen::Matrix<double, Eigen::Dynamic, 3>* X, Eigen::Matrix3d* M);
+
+// sigma_min(A) / sigma_max(A) > kStructuredRankRatio for a limb's closure
+// Jacobian A (3 x n), from its Gram matrix. Below it (straight strips) the
+// structured paths leave the limb to the dense ones: the ratio is far above
+// the dense paths' rank tolerance (1e-10), so that both agree on the rank
+// (|R_33| / |R_11| >= sigma_3 / sigma_1 for a pivoted QR), and sigma^2 from
+// the Gram matrix is still accurate there.
+constexpr double kStructuredRankRatio = 1e-6;
+bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A);
+
 }  // namespace ppcm

@@ -51,6 +51,9 @@ class EnergyEquilibrium {
   const Inputs& inputs() const { return inputs_; }
   const Wrench& load() const { return load_; }
   EnergyData make_data() const;
+  // Sizes d for this problem in place (no allocation when it already is);
+  // without the m x m scratch, for the O(n) paths that never touch it.
+  void size_data(EnergyData* d, bool with_scratch = true) const;
 
   double energy(const Eigen::VectorXd& x) const;
   void energy_gradient(const Eigen::VectorXd& x, Eigen::VectorXd* g) const;
