@@ -11,7 +11,8 @@
 //                             no cached sampling.
 //   forward/newton/warm/n     the closed-form Newton forward solve from its
 //                             own answer: the unit the others are read in.
-// Counters: converged (0/1; for track, every step), samples.
+// Counters: converged (0/1; for track, every step), samples; for the cold
+// search, the walk's moves and whether the quick sampling met the target.
 #include <optional>
 
 #include <benchmark/benchmark.h>
@@ -76,6 +77,8 @@ void global_cold(benchmark::State& state) {
   }
   state.counters["converged"] = r.report.converged();
   state.counters["samples"] = r.global ? double(r.global->sampling->samples.size()) : 0.0;
+  state.counters["walk_moves"] = r.global ? double(r.global->sampling->node_solves) : 0.0;
+  state.counters["quick"] = r.global && r.global->quick;  // met in the quick sampling
 }
 BENCHMARK(global_cold)->Name("stiffness/global/cold")->Arg(20)->Arg(60)->Arg(100)->Unit(benchmark::kMillisecond);
 

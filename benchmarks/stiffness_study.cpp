@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "ppcm/problems/inverse_objectives.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
 #include "ppcm/solvers/stiffness_targets.hpp"
@@ -31,12 +32,20 @@ struct Strategy {
 
 int main(int argc, char** argv) {
   CLI::App app{"ppcm target-stiffness study"};
-  int count = 50, seed = 1, segments = 20, slow = 10;
+  int count = 50, seed = 1, segments = 20, slow = 10, only = -1;
+  GlobalSearchOptions global;
+  global.use_cache = false;  // every solve cold
   std::string strategies_text, json_out, markdown_out;
   app.add_option("--targets", count, "attainable targets")->check(CLI::Range(1, 100000));
   app.add_option("--seed", seed, "seed of the std::mt19937");
   app.add_option("--segments", segments, "segments per strip")->check(CLI::Range(1, 5000));
   app.add_option("--slow-targets", slow, "targets for the slow strategies (nlopt-global)")->check(CLI::Range(0, 100000));
+  app.add_option("--only", only, "solve only this target (0-based index among --targets)")->check(CLI::Range(0, 100000));
+  app.add_option("--candidates", global.candidates, "the global search's candidates refined")->check(CLI::Range(1, 100000));
+  app.add_option("--stressed-seeds", global.sampling.stressed_seeds, "the sampling's self-stressed seeds")
+      ->check(CLI::Range(0, 100000));
+  app.add_option("--quick-nodes", global.quick_nodes, "the global search's quick sampling (0: off)")
+      ->check(CLI::Range(0, 1000000));
   app.add_option("--strategies", strategies_text, "comma-separated names (default: all)");
   app.add_option("--json", json_out, "write the results as JSON here");
   app.add_option("--markdown", markdown_out, "write the table as markdown here");
@@ -75,16 +84,20 @@ int main(int argc, char** argv) {
     const int n = s.solver == "nlopt-global" ? std::min(slow, count) : count;
     if (n == 0) continue;
     int met = 0, answered = 0;
-    std::vector<double> times, errors;
+    std::vector<double> times, errors, sampling_times;
+    int quick = 0;  // answers from the quick sampling
     for (int k = 0; k < n; ++k) {
+      if (only >= 0 && k != only) continue;
       const AttainableTarget& t = targets[k];
       const auto objective = make_target_stiffness_objective(t.stiffness);
       InverseSolveOptions opt;
       opt.solver = s.solver;
       opt.search = s.search;
-      opt.global.use_cache = false;  // every solve cold
+      opt.global = global;
       const InverseResult r = solve_inverse(model, t.pose, t.load, *objective, opt);
       times.push_back(r.report.time_s);
+      if (r.global && r.global->sampling) sampling_times.push_back(r.global->sampling->time_s);
+      quick += r.global && r.global->quick;
       // Judged independently of the status: the forward round trip's own
       // stiffness against the target, in every principal direction.
       const ForwardResult& e = r.equilibrium;
@@ -95,29 +108,65 @@ int main(int argc, char** argv) {
         error = stiffness_mismatch(*e.analysis.stiffness, t.stiffness).largest();
       }
       errors.push_back(error);
-      met += error <= 0.01 && r.report.converged();
+      const bool ok = error <= 0.01 && r.report.converged();
+      met += ok;
+      if (!ok) {  // what a failure looks like, to find it again (--only k)
+        std::cerr << "  target " << k << " missed: " << r.report.message << " (error " << error << ", "
+                  << r.report.time_s << " s)";
+        // Whether the sampling came near the hidden inputs (input metric:
+        // q / L, psi), and how good its best sample near them is.
+        if (r.global && r.global->sampling) {
+          const double L = characteristic_length(model);
+          double nearest = INFINITY, value_there = INFINITY;
+          for (const RedundancySample& smp : r.global->sampling->samples) {
+            Inputs d = smp.y.head<6>() - t.inputs;
+            for (int i = 0; i < 6; i += 2) d(i) /= L;
+            if (d.lpNorm<Eigen::Infinity>() < nearest) {
+              nearest = d.lpNorm<Eigen::Infinity>();
+              value_there = INFINITY;
+              if (smp.stiffness) value_there = stiffness_mismatch(*smp.stiffness, t.stiffness).largest();
+            }
+          }
+          std::cerr << "; " << r.global->sampling->samples.size() << " samples, the nearest to the hidden inputs "
+                    << nearest << " away (error there " << value_there << ")";
+        }
+        std::cerr << "\n";
+      }
     }
+    if (times.empty()) continue;
     std::vector<double> sorted = times;
     std::sort(sorted.begin(), sorted.end());
     auto quantile = [&](double q) { return sorted[std::min<size_t>(sorted.size() - 1, size_t(q * sorted.size()))]; };
     nlohmann::ordered_json row;
     row["strategy"] = s.name;
-    row["targets"] = n;
+    row["targets"] = int(times.size());
     row["met"] = met;
-    row["success_rate"] = double(met) / n;
+    row["success_rate"] = double(met) / times.size();
     row["stable_round_trip"] = answered;
     row["median_time_s"] = quantile(0.5);
     row["p90_time_s"] = quantile(0.9);
     row["max_time_s"] = sorted.back();
+    if (!sampling_times.empty()) {  // the global search's sampling of the redundancy, of the time above
+      std::sort(sampling_times.begin(), sampling_times.end());
+      row["median_sampling_time_s"] = sampling_times[sampling_times.size() / 2];
+    }
+    row["from_quick_sampling"] = quick;
     row["errors"] = errors;
     rows.push_back(row);
-    std::cerr << s.name << ": " << met << "/" << n << " met, median " << quantile(0.5) * 1e3 << " ms\n";
+    std::cerr << s.name << ": " << met << "/" << times.size() << " met, median " << quantile(0.5) * 1e3 << " ms";
+    if (row.contains("median_sampling_time_s"))
+      std::cerr << " (sampling " << row["median_sampling_time_s"].get<double>() * 1e3 << " ms)";
+    if (quick) std::cerr << ", " << quick << " from the quick sampling";
+    std::cerr << "\n";
   }
 
   nlohmann::ordered_json out;
   out["segments"] = segments;
   out["targets"] = count;
   out["seed"] = seed;
+  out["candidates"] = global.candidates;
+  out["stressed_seeds"] = global.sampling.stressed_seeds;
+  out["quick_nodes"] = global.quick_nodes;
   out["results"] = rows;
   std::ostringstream md;
   md << "| strategy | met (error <= 1 %) | success | median time [ms] | 90 % time [ms] | max time [ms] |\n"

@@ -14,6 +14,8 @@
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/modes.hpp"
+#include "ppcm/solvers/redundancy_sampling.hpp"
+#include "ppcm/problems/inverse_equilibrium.hpp"
 
 namespace ppcm {
 namespace {
@@ -88,6 +90,45 @@ TEST(StructuredAnalysis, StraightHomeFallsBack) {
   EXPECT_EQ(s.stable, d.stable);
   EXPECT_EQ(s.stability_margin, d.stability_margin);
   EXPECT_EQ(s.compliance, d.compliance);
+}
+
+// Every sample of the redundancy at (0, 0.2 m, 0), the redundancy
+// experiment's pose and sampling (all working modes and limb orders, many
+// near a fold): the O(n) analysis calls each stable or not as the dense
+// reference does, wherever the dense margin is clear of round-off (1e-6 of
+// the stiffness scale EI/L: a decision nearer zero is a coin toss for
+// both), and agrees on the margin to 1e-6 of that scale.
+TEST(StructuredAnalysis, AgreesWithTheDenseOneOnEverySampleOfAPose) {
+  const Model model = default_model();
+  const auto manipulator = make_manipulator(model);
+  const Pose pose(0.0, 0.2, 0.0);
+  RedundancySamplingOptions so;
+  so.stressed_seeds = 0;
+  const RedundancySampling s = sample_redundancy(manipulator, pose, Wrench::Zero(), so);
+  ASSERT_GT(s.samples.size(), 1000u);
+  const InverseEquilibrium problem(manipulator, pose, Wrench::Zero());
+  const double scale = model.strips[0].bending_stiffness() / model.strips[0].length;  // EI/L
+  int compared = 0, disagree = 0, structured = 0, near_zero = 0;
+  double worst = 0;
+  for (const RedundancySample& r : s.samples) {
+    const ForwardEquilibrium fp = problem.forward_at(problem.inputs_of(r.y));
+    const Eigen::VectorXd x = problem.forward_state_of(r.y);
+    const EquilibriumAnalysis fast = analyze_forward_state(fp, x, AnalysisMethod::kAutomatic);
+    const EquilibriumAnalysis dense = analyze_forward_state(fp, x, AnalysisMethod::kDense);
+    structured += fast.structured;
+    if (std::abs(dense.stability_margin) < 1e-6 * scale) {
+      ++near_zero;
+      continue;
+    }
+    ++compared;
+    disagree += fast.stable != dense.stable;
+    worst = std::max(worst, std::abs(fast.stability_margin - dense.stability_margin) / scale);
+  }
+  std::cout << compared << " compared, " << near_zero << " near zero, " << structured << " by the O(n) path, "
+            << disagree << " disagree, worst margin difference " << worst << " EI/L\n";
+  EXPECT_GT(structured, compared / 2);  // the O(n) path is what is being tested
+  EXPECT_EQ(disagree, 0);
+  EXPECT_LE(worst, 1e-6);
 }
 
 }  // namespace

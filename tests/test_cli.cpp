@@ -434,6 +434,7 @@ TEST(Cli, StiffnessRangeBracketsTheMaxStiffnessInverse) {
   ASSERT_EQ(m.code, 0) << m.out;
   const auto i = nlohmann::json::parse(m.out);
   EXPECT_EQ(i["search"]["strategy"], "global");
+  EXPECT_FALSE(i["search"]["quick_sampling"].get<bool>());  // a maximum needs the whole set
   const double k_inverse = 1.0 / i["compliance"][0][0].get<double>();
   EXPECT_GE(j["directions"][0]["max"].get<double>(), k_inverse * (1 - 1e-6));
   expect_refused("stiffness-range --pose 0,0.2,0 --direction 0,0,0", "--direction");
@@ -459,6 +460,7 @@ TEST(Cli, AnUnattainableTargetGivesTheNearestAttainable) {
   for (const auto& e : j["target_relative_errors"]) largest = std::max(largest, std::abs(e.get<double>()));
   EXPECT_GT(largest, 0.01);
   EXPECT_EQ(j["search"]["strategy"], "global");
+  EXPECT_FALSE(j["search"]["quick_sampling"].get<bool>());  // not met there: the whole sampling followed
   const Outcome local = run("inverse --pose 0,0.2,0 --objective nearest --search local --json");
   EXPECT_EQ(nlohmann::json::parse(local.out)["search"]["strategy"], "local");
   expect_refused("inverse --pose 0,0.2,0 --search everywhere", "--search");

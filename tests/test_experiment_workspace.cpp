@@ -171,6 +171,7 @@ TEST(WorkspaceExperiment, ReportedExtremeIsAStableEquilibriumAndNothingBeyondIt)
   const auto manipulator = make_manipulator(config.model);
   RedundancySamplingOptions so;
   so.random_seeds = 96;
+  so.stressed_seeds = 0;
   so.seed = 7;
   const RedundancySampling s = sample_redundancy(manipulator, next, Wrench::Zero(), so);
   const InverseEquilibrium problem(manipulator, next, Wrench::Zero());

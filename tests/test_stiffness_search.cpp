@@ -3,7 +3,9 @@
 // of samplings and the tracking along poses, each judged independently:
 // relative stiffness errors from the forward round trip's own analysis,
 // other solvers' optima, and the stability the analysis reports.
+#include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -78,6 +80,109 @@ TEST(GlobalSearch, MeetsATargetWhoseInputsSitNearAPrismaticLimit) {
   expect_meets(r, t);
 }
 
+// Target 0 of the study's seed 1: strips 1 and 2 push against each other
+// through the platform (tip forces near -60 and +80 EI/L^2, the third strip
+// a few EI/L^2). No random wrench seed on the scale EI/L^2 reaches its sheet,
+// nor a walk from one; a seed with a self-stress of that pair does
+// (RedundancySamplingOptions::stressed_seeds). ~1 s.
+TEST(GlobalSearch, MeetsATargetOfTwoStripsPushingAgainstEachOther) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
+  const Model model = default_model();
+  const AttainableTarget t = attainable_targets(model, 1, 1)[0];
+  const auto objective = make_target_stiffness_objective(t.stiffness);
+  InverseSolveOptions opt;
+  opt.global.use_cache = false;
+  // The premise: without the stressed seeds the best answer is far off.
+  opt.global.sampling.stressed_seeds = 0;
+  const InverseResult without = solve_inverse(model, t.pose, t.load, *objective, opt);
+  ASSERT_TRUE(without.global.has_value());
+  EXPECT_FALSE(without.global->met);
+  EXPECT_FALSE(without.report.converged());
+  opt.global.sampling.stressed_seeds = RedundancySamplingOptions().stressed_seeds;
+  ASSERT_GT(opt.global.sampling.stressed_seeds, 0);
+  const InverseResult r = solve_inverse(model, t.pose, t.load, *objective, opt);
+  ASSERT_TRUE(r.global.has_value());
+  EXPECT_TRUE(r.global->met);
+  expect_meets(r, t);
+}
+
+// The quick stage (GlobalSearchOptions::quick_nodes): target 3 of the
+// study's seed 1 is met in the quick sampling, and that answer stands (the
+// same checks as every answer); with the stage off it is met from the whole
+// sampling, of which the quick one is the first moves. ~0.3 s.
+TEST(GlobalSearch, ATargetMetInTheQuickSamplingIsAnsweredFromIt) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
+  const Model model = default_model();
+  const AttainableTarget t = attainable_targets(model, 4, 1)[3];
+  const auto objective = make_target_stiffness_objective(t.stiffness);
+  InverseSolveOptions opt;
+  opt.global.use_cache = false;
+  ASSERT_GT(opt.global.quick_nodes, 0);
+  const InverseResult quick = solve_inverse(model, t.pose, t.load, *objective, opt);
+  ASSERT_TRUE(quick.global.has_value());
+  EXPECT_TRUE(quick.global->quick);
+  EXPECT_TRUE(quick.global->met);
+  EXPECT_LE(quick.global->sampling->node_solves, opt.global.quick_nodes);
+  expect_meets(quick, t);
+  opt.global.quick_nodes = 0;
+  const InverseResult whole = solve_inverse(model, t.pose, t.load, *objective, opt);
+  ASSERT_TRUE(whole.global.has_value());
+  EXPECT_FALSE(whole.global->quick);
+  EXPECT_GT(whole.global->sampling->node_solves, 3 * quick.global->sampling->node_solves);
+  EXPECT_GT(whole.global->sampling->samples.size(), quick.global->sampling->samples.size());
+  expect_meets(whole, t);
+}
+
+// At n = 200 the sampling is made on the same strips in 40 segments
+// (GlobalSearchOptions::sampling_segments) and its candidates are lifted
+// onto the model's rails: attainable targets (the K of equilibria of the
+// n = 200 model) are met, each answer an exact stable equilibrium of the
+// n = 200 model (the round trip's own analysis), and the samples are of the
+// coarse layout. ~0.2 s.
+TEST(GlobalSearch, AFineModelIsSearchedOnACoarseSampling) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
+  Model model = default_model();
+  model.discretization.segments = 200;
+  InverseSolveOptions opt;
+  opt.global.use_cache = false;
+  ASSERT_EQ(opt.global.sampling_segments, 40);
+  int checked = 0;
+  for (const AttainableTarget& t : attainable_targets(model, 3, 7)) {
+    SCOPED_TRACE("target " + std::to_string(checked));
+    const auto objective = make_target_stiffness_objective(t.stiffness);
+    const InverseResult r = solve_inverse(model, t.pose, t.load, *objective, opt);
+    ASSERT_TRUE(r.global.has_value());
+    EXPECT_TRUE(r.global->coarse_sampling);
+    ASSERT_FALSE(r.global->sampling->samples.empty());
+    Model coarse = model;
+    coarse.discretization.segments = 40;
+    EXPECT_EQ(r.global->sampling->samples[0].y.size(), InverseLayout{coarse.passive_joints_per_limb()}.size());
+    EXPECT_EQ(r.y.size(), InverseLayout{model.passive_joints_per_limb()}.size());
+    expect_meets(r, t);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+// The cache holds quick samplings too, and a request 1 mm from a cached
+// pose moves one's samples there without a walk: such a sampling is no
+// whole set, so an unattainable target there is still sought in the whole
+// sampling (about as many samples as at the first pose). ~2 s.
+TEST(GlobalSearch, AQuickSamplingMovedToANearbyPoseIsNotTakenForTheWholeSet) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, solve_inverse's default (PPCM_WITH_IPOPT=OFF)";
+  clear_redundancy_cache();
+  const Model model = default_model();
+  const auto objective = make_target_stiffness_objective(Eigen::Vector3d(3000, 3000, 3).asDiagonal());
+  const InverseResult first = solve_inverse(model, Pose(0.0, 0.2, 0.0), Wrench::Zero(), *objective, {});
+  const InverseResult near = solve_inverse(model, Pose(0.001, 0.2, 0.0), Wrench::Zero(), *objective, {});
+  ASSERT_TRUE(first.global.has_value() && near.global.has_value());
+  EXPECT_FALSE(first.global->met);
+  EXPECT_FALSE(near.global->quick);
+  EXPECT_TRUE(near.global->sampling->reused);  // the premise: the cache moved a sampling here
+  EXPECT_GT(near.global->sampling->samples.size(), first.global->sampling->samples.size() * 8 / 10);
+  clear_redundancy_cache();
+}
+
 // A target out of reach at this pose (the greatest stiffness along phi in
 // reach is ~9 N m/rad, along x the least is ~1 N/m: 3000, 3000, 3 asks for
 // a combination no stable actuation has): the answer is the nearest attainable point in
@@ -92,6 +197,10 @@ TEST(GlobalSearch, NearestAttainableIsNoWorseThanTwentyLocalStarts) {
   const InverseResult global = solve_inverse(model, pose, Wrench::Zero(), *objective, {});
   EXPECT_EQ(global.report.status, SolveStatus::kInfeasible) << global.report.message;
   ASSERT_TRUE(global.has_point && global.equilibrium.analysis.stable);
+  // Not met in the quick sampling, so the whole one was searched.
+  ASSERT_TRUE(global.global.has_value());
+  EXPECT_FALSE(global.global->quick);
+  EXPECT_GT(global.global->sampling->node_solves, InverseSolveOptions().global.quick_nodes);
   std::mt19937 rng(3);
   double best_local = INFINITY;
   int local_answers = 0;
@@ -142,6 +251,34 @@ TEST(StiffnessRange, BracketsTheMaxStiffnessInverseAndRoundTrips) {
     // The same equilibrium: its stiffness along x to 1e-6 relative.
     EXPECT_NEAR(1.0 / f.analysis.compliance(0, 0), e->stiffness, 1e-6 * e->stiffness);
   }
+}
+
+// Bad sampling and search options are refused by name, before any work.
+TEST(RedundancySampling, RefusesBadStressedSeedAndQuickStageOptions) {
+  const auto manipulator = make_manipulator(default_model());
+  RedundancySamplingOptions o;
+  o.stressed_seeds = -1;
+  std::string why;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("stressed_seeds must be >= 0, got -1"), std::string::npos) << why;
+  o = RedundancySamplingOptions();
+  o.stressed_range = 0.5 * o.seed_range;
+  EXPECT_FALSE(o.validate(&why));
+  EXPECT_NE(why.find("stressed_range must be at least seed_range"), std::string::npos) << why;
+  EXPECT_THROW(sample_redundancy(manipulator, Pose(0, 0.2, 0), Wrench::Zero(), o), std::invalid_argument);
+  o.stressed_range = std::nan("");
+  EXPECT_FALSE(o.validate(&why));
+  o.stressed_seeds = 0;  // then the range is not used
+  EXPECT_TRUE(o.validate(&why)) << why;
+  GlobalSearchOptions g;
+  EXPECT_TRUE(g.validate(&why));
+  g.quick_nodes = -3;
+  EXPECT_FALSE(g.validate(&why));
+  EXPECT_NE(why.find("quick_nodes must be >= 0, got -3"), std::string::npos) << why;
+  g = GlobalSearchOptions();
+  g.sampling_segments = -1;
+  EXPECT_FALSE(g.validate(&why));
+  EXPECT_NE(why.find("sampling_segments must be >= 0, got -1"), std::string::npos) << why;
 }
 
 // The cache: a repeated request is the same sampling; a request 1 mm away

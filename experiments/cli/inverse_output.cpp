@@ -35,10 +35,12 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
     const GlobalSearchResult& g = *r.global;
     j["search"] = {{"strategy", "global"},
                    {"samples", g.sampling->samples.size()},
+                   {"walk_moves", g.sampling->node_solves},
                    {"samples_stiffness_positive", g.positive_samples},
                    {"refined", g.refined},
                    {"polished", g.polished},
                    {"sampling_reused", g.sampling->reused},
+                   {"quick_sampling", g.quick},
                    {"sampling_time_s", g.sampling->time_s},
                    {"time_s", g.time_s}};
   } else {

@@ -320,6 +320,7 @@ ExperimentOutcome run_reconfiguration(const ExperimentConfig& config) {
 
   RedundancySamplingOptions sampling;
   sampling.seed = 7;  // deterministic
+  sampling.stressed_seeds = 0;  // the ladder's orders are found without them (and its record was made so)
   if (config.quick) {
     sampling.random_seeds = 40;
     sampling.step = 0.8;

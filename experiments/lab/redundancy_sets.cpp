@@ -51,7 +51,11 @@ RedundancySets compute_redundancy_sets(const Model& model, Progress* progress) {
   const InverseEquilibrium problem(manipulator, out.pose, Wrench::Zero());
 
   if (progress) progress->start("redundancy: sampling the solution set at the pose", 0);
-  const RedundancySamplingOptions sampling_options;  // the global search's defaults (and its cache entry)
+  // The global search's defaults but for the self-stressed seeds: the sets
+  // stand for the paper's actuations, strips that do not push against each
+  // other (and were picked so before those seeds existed).
+  RedundancySamplingOptions sampling_options;
+  sampling_options.stressed_seeds = 0;
   const auto sampling = cached_redundancy(manipulator, out.pose, Wrench::Zero(), sampling_options);
   if (progress) progress->finish();
   out.samples = int(sampling->samples.size());

@@ -195,6 +195,7 @@ PointResult scan_point(const std::shared_ptr<const Manipulator>& manipulator, co
       RedundancySamplingOptions warm = sampling;
       warm.walk = false;
       warm.random_seeds = 0;
+      warm.stressed_seeds = 0;
       examine(sample_redundancy(manipulator, pose, load, warm, known));
       ++out.warm_samplings;
     }
@@ -257,6 +258,7 @@ ExperimentOutcome run_workspace(const ExperimentConfig& config) {
   const auto manipulator = make_manipulator(model);
   RedundancySamplingOptions sampling;
   sampling.random_seeds = 64;
+  sampling.stressed_seeds = 0;  // the orders are found without them (and the recorded maps were made so)
 
   const int shard_count = std::max(1, config.shard_count);
   const int shard = config.shard_index;

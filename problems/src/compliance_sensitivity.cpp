@@ -4,7 +4,6 @@
 
 #include <array>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -211,8 +210,9 @@ void contract(const InverseEquilibrium& problem, const EnergyEquilibrium& energy
 // The energy form at y, its constraints evaluated, the multipliers, and W.
 // False where M is singular (or y is not a valid point).
 bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, AnalysisMethod method,
-              const EnergyEquilibrium& energy, Eigen::VectorXd& x, Eigen::Matrix<double, 9, 1>& lambda,
-              Workspace& ws, bool* structured = nullptr) {
+              const EnergyEquilibrium& energy, Eigen::Matrix<double, 9, 1>& lambda, Workspace& ws,
+              bool* structured = nullptr) {
+  Eigen::VectorXd& x = ws.x;
   const InverseLayout& L = problem.layout();
   const int np = L.np;
   x.resize(energy.layout().size());
@@ -232,18 +232,31 @@ bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Analy
 }  // namespace
 
 bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
-                            const Eigen::Matrix3d* G, Eigen::VectorXd* gradient, AnalysisMethod method) {
+                            const ComplianceWeight& weight, Eigen::VectorXd* gradient, AnalysisMethod method) {
   const InverseLayout& L = problem.layout();
   if (y.size() != L.size() || !y.allFinite()) return false;
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
   Workspace& ws = workspace();
   Eigen::Matrix<double, 9, 1> lambda;
-  if (!solve_at(problem, y, method, energy, ws.x, lambda, ws)) return false;
-  if (C) *C = 0.5 * (ws.w.pose + ws.w.pose.transpose());
-  if (!G || !gradient) return true;
+  if (!solve_at(problem, y, method, energy, lambda, ws)) return false;
+  const Eigen::Matrix3d C_sym = 0.5 * (ws.w.pose + ws.w.pose.transpose());
+  if (C) *C = C_sym;
+  if (!gradient) return true;
+  Eigen::Matrix3d G;
+  if (!weight || !weight(C_sym, &G)) return false;
   gradient->resize(L.size());
-  contract(problem, energy, lambda, *G, ws, *gradient);
+  contract(problem, energy, lambda, G, ws, *gradient);
   return true;
+}
+
+bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                            const Eigen::Matrix3d* G, Eigen::VectorXd* gradient, AnalysisMethod method) {
+  if (!G || !gradient) return compliance_sensitivity(problem, y, C, ComplianceWeight(), nullptr, method);
+  const ComplianceWeight fixed = [G](const Eigen::Matrix3d&, Eigen::Matrix3d* out) {
+    *out = *G;
+    return true;
+  };
+  return compliance_sensitivity(problem, y, C, fixed, gradient, method);
 }
 
 bool compliance_jacobian(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
@@ -253,7 +266,7 @@ bool compliance_jacobian(const InverseEquilibrium& problem, const Eigen::VectorX
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
   Workspace& ws = workspace();
   Eigen::Matrix<double, 9, 1> lambda;
-  if (!solve_at(problem, y, method, energy, ws.x, lambda, ws, structured)) return false;
+  if (!solve_at(problem, y, method, energy, lambda, ws, structured)) return false;
   if (C) *C = 0.5 * (ws.w.pose + ws.w.pose.transpose());
   if (!D) return true;
   // The six distinct entries with the symmetric unit weights (e_a e_b^T +

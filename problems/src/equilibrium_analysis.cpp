@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
@@ -165,7 +166,7 @@ bool smallest_tip_held_eigenvalue(LimbPencil& p, double lo, double hi, int c_hi,
         for (int k = 0; k < 60; ++k) {
           y = x;
           p.ldlt.solve_in_place(y);
-          const Eigen::Vector3d mu = p.M.ldlt().solve(*p.A * y);
+          const Eigen::Vector3d mu = p.M.partialPivLu().solve(*p.A * y);  // M is indefinite here
           y.noalias() -= p.X * mu;  // now A y = 0
           x = y / y.norm();
           rho = p.rayleigh(x, Hy);
@@ -218,7 +219,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
     // its energy is dw^T A_pose^T M^-1 A_pose dw.
     if (!(p.M_eigenvalues.cwiseAbs().minCoeff() > kRankTolerance * p.M_eigenvalues.cwiseAbs().maxCoeff())) return false;
-    S += d.A_pose[j].transpose() * p.M.ldlt().solve(d.A_pose[j]);
+    S += d.A_pose[j].transpose() * p.M.partialPivLu().solve(d.A_pose[j]);  // indefinite for an unstable limb
   }
   S = 0.5 * (S + S.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);

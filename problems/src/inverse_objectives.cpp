@@ -83,18 +83,26 @@ Eigen::Matrix3d stiffness_scaling(double length) { return Eigen::Vector3d(1, 1, 
 
 const double kSqrt2 = std::sqrt(2.0);
 
-// The compliance at y and its Cholesky factor, refused where it is not
-// positive definite: there the equilibrium is unstable (or C is singular)
-// and a stiffness objective would lead the optimiser off into unstable
-// states, where the compliance goes negative and keeps "improving". The test
-// is the factorisation itself (every pivot > 0), so that max-stiffness's
+// The Cholesky factor of the compliance, refused where C is not positive
+// definite: there the equilibrium is unstable (or C is singular) and a
+// stiffness objective would lead the optimiser off into unstable states,
+// where the compliance goes negative and keeps "improving". The test is the
+// factorisation itself (every pivot > 0), so that max-stiffness's
 // least-squares form, which needs the factor, refuses exactly where its
 // value does.
-bool positive_compliance(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
-                         Eigen::LLT<Eigen::Matrix3d>* llt) {
-  if (!compliance_sensitivity(p, y, C, nullptr, nullptr)) return false;  // C comes symmetric
-  llt->compute(*C);
+bool positive_compliance(const Eigen::Matrix3d& C, Eigen::LLT<Eigen::Matrix3d>* llt) {
+  llt->compute(C);
   return llt->info() == Eigen::Success;
+}
+
+// K = C^-1 for a positive definite C; false where the objectives refuse.
+bool stiffness_of(const Eigen::Matrix3d& C, Eigen::Matrix3d* K) {
+  Eigen::LLT<Eigen::Matrix3d> llt;
+  if (!positive_compliance(C, &llt)) return false;
+  Eigen::FullPivLU<Eigen::Matrix3d> lu(C);
+  if (!lu.isInvertible()) return false;
+  *K = lu.inverse();
+  return true;
 }
 
 }  // namespace
@@ -134,15 +142,18 @@ class TargetStiffnessObjective final : public InverseObjective {
   }
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
     Eigen::Matrix3d C, K;
-    if (!stiffness(p, y, &C, &K)) return false;
-    const Eigen::Matrix3d E = T_ * K * T_ - Eigen::Matrix3d::Identity();
-    *v = E.squaredNorm();
+    // df/dK = 2 T E T; dK = -K dC K, so df/dC = -K^T (df/dK) K^T.
+    const ComplianceWeight weight = [this, &K](const Eigen::Matrix3d& C_y, Eigen::Matrix3d* G) {
+      if (!stiffness_of(C_y, &K)) return false;
+      *G = -K.transpose() * (2.0 * T_ * (T_ * K * T_ - Eigen::Matrix3d::Identity()) * T_) * K.transpose();
+      return true;
+    };
     if (g) {
-      // df/dK = 2 T E T; dK = -K dC K, so df/dC = -K^T (df/dK) K^T.
-      const Eigen::Matrix3d dK = 2.0 * T_ * E * T_;
-      const Eigen::Matrix3d G = -K.transpose() * dK * K.transpose();
-      compliance_sensitivity(p, y, &C, &G, g);
+      if (!compliance_sensitivity(p, y, &C, weight, g)) return false;
+    } else if (!compliance_sensitivity(p, y, &C, nullptr, nullptr) || !stiffness_of(C, &K)) {
+      return false;
     }
+    *v = (T_ * K * T_ - Eigen::Matrix3d::Identity()).squaredNorm();
     return true;
   }
   bool value_at_compliance(const Eigen::Matrix3d& C, double* v) const override {
@@ -167,12 +178,11 @@ class TargetStiffnessObjective final : public InverseObjective {
   bool residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
                  Eigen::MatrixXd* J) const override {
     Eigen::Matrix3d C, K;
-    if (!stiffness(p, y, &C, &K)) return false;
+    Eigen::MatrixXd D;
+    if (!compliance_jacobian(p, y, &C, J ? &D : nullptr) || !stiffness_of(C, &K)) return false;
     r->resize(9);
     Eigen::Map<Eigen::Matrix3d>(r->data()) = kSqrt2 * (T_ * K * T_ - Eigen::Matrix3d::Identity());
     if (J) {
-      Eigen::MatrixXd D;
-      if (!compliance_jacobian(p, y, nullptr, &D)) return false;
       const Eigen::Matrix3d P = T_ * K, Q = K * T_;
       Eigen::Matrix<double, 9, 9> A;
       for (int a = 0; a < 3; ++a)
@@ -185,17 +195,6 @@ class TargetStiffnessObjective final : public InverseObjective {
   }
 
  private:
-  // K = C^-1 at y; false where evaluate() refuses.
-  static bool stiffness(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
-                        Eigen::Matrix3d* K) {
-    Eigen::LLT<Eigen::Matrix3d> llt;
-    if (!positive_compliance(p, y, C, &llt)) return false;
-    Eigen::FullPivLU<Eigen::Matrix3d> lu(*C);
-    if (!lu.isInvertible()) return false;
-    *K = lu.inverse();
-    return true;
-  }
-
   Eigen::Matrix3d T_;  // K_t^-1/2
   double tolerance_;
 };
@@ -212,9 +211,15 @@ class MaxStiffnessObjective final : public InverseObjective {
   bool evaluate(const InverseEquilibrium& p, const Eigen::VectorXd& y, double* v, Eigen::VectorXd* g) const override {
     Eigen::Matrix3d C;
     Eigen::LLT<Eigen::Matrix3d> llt;
-    const Eigen::Matrix3d G = e_ * e_.transpose();
-    if (!positive_compliance(p, y, &C, &llt)) return false;
-    if (g && !compliance_sensitivity(p, y, &C, &G, g)) return false;
+    // Refused before the gradient where C is not positive definite.
+    const ComplianceWeight weight = [this, &llt](const Eigen::Matrix3d& C_y, Eigen::Matrix3d* G) {
+      if (!positive_compliance(C_y, &llt)) return false;
+      *G = e_ * e_.transpose();
+      return true;
+    };
+    if (g ? !compliance_sensitivity(p, y, &C, weight, g)
+          : !compliance_sensitivity(p, y, &C, nullptr, nullptr) || !positive_compliance(C, &llt))
+      return false;
     *v = e_.dot(C * e_);
     return true;
   }
@@ -231,14 +236,13 @@ class MaxStiffnessObjective final : public InverseObjective {
   bool residuals(const InverseEquilibrium& p, const Eigen::VectorXd& y, Eigen::VectorXd* r,
                  Eigen::MatrixXd* J) const override {
     Eigen::Matrix3d C;
+    Eigen::MatrixXd D;
     Eigen::LLT<Eigen::Matrix3d> llt;
-    if (!positive_compliance(p, y, &C, &llt)) return false;
+    if (!compliance_jacobian(p, y, &C, J ? &D : nullptr) || !positive_compliance(C, &llt)) return false;
     const Eigen::Matrix3d L = llt.matrixL();
     const Eigen::Vector3d w = L.transpose() * e_;
     *r = kSqrt2 * w;
     if (J) {
-      Eigen::MatrixXd D;
-      if (!compliance_jacobian(p, y, nullptr, &D)) return false;
       const Eigen::Matrix3d L_inv = L.triangularView<Eigen::Lower>().solve(Eigen::Matrix3d::Identity());
       J->resize(3, D.cols());
       for (int k = 0; k < D.cols(); ++k) {

@@ -11,6 +11,7 @@
 #include "chart_refinement.hpp"
 #include "chart_walker.hpp"
 #include "ppcm/core/configuration.hpp"
+#include "ppcm/core/manipulator.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/wrench_chart.hpp"
 
@@ -31,25 +32,22 @@ bool GlobalSearchOptions::validate(std::string* why) const {
   if (candidates < 1) os << "candidates must be >= 1, got " << candidates;
   else if (refine_iterations < 0) os << "refine_iterations must be >= 0, got " << refine_iterations;
   else if (polish < 0) os << "polish must be >= 0, got " << polish;
+  else if (quick_nodes < 0) os << "quick_nodes must be >= 0, got " << quick_nodes;
+  else if (sampling_segments < 0) os << "sampling_segments must be >= 0, got " << sampling_segments;
   else if (!(distinct >= 0)) os << "distinct must be >= 0, got " << distinct;
   else return true;
   *why = os.str();
   return false;
 }
 
-GlobalSearchResult search_globally(const InverseEquilibrium& problem, const InverseObjective& objective,
-                                   InverseBackend* local, const GlobalSearchOptions& options,
-                                   const std::vector<Eigen::VectorXd>& known) {
-  if (std::string why; !options.validate(&why)) throw std::invalid_argument(why);
-  const auto t0 = Clock::now();
+namespace {
+
+// Steps 2-4 on one sampling (already in out.sampling); `polish`: how many
+// refined points the backend may polish.
+void search_samples(const InverseEquilibrium& problem, const InverseObjective& objective, InverseBackend* local,
+                    const GlobalSearchOptions& options, int polish, GlobalSearchResult& out) {
   const auto& manipulator = problem.manipulator();
   const double length = manipulator->characteristic_length;
-  GlobalSearchResult out;
-  out.sampling = options.use_cache
-                     ? cached_redundancy(manipulator, problem.pose(), problem.load(), options.sampling, known,
-                                         options.deadline)
-                     : std::make_shared<const RedundancySampling>(sample_redundancy(
-                           manipulator, problem.pose(), problem.load(), options.sampling, known, options.deadline));
   const auto out_of_time = [&] {
     if (!options.deadline.passed()) return false;
     out.time_limit_reached = true;
@@ -57,7 +55,6 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   };
   const WrenchChart chart(manipulator, problem.pose(), problem.load());
   ChartWalker walker(chart);
-
   // 2. The samples by the objective.
   struct Ranked {
     double value;  // the rank (rank_at_compliance, or the objective)
@@ -109,12 +106,26 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   std::vector<Inputs> chosen;
   for (const Ranked& r : ranked) {
     if (out.met || int(chosen.size()) >= options.candidates || out_of_time()) break;
-    const RedundancySample& s = out.sampling->samples[r.index];
-    const Inputs u0 = s.y.head<6>();
+    const RedundancySample* sample = &out.sampling->samples[r.index];
     bool near = false;
     for (const Inputs& c : chosen)
-      near |= scaled_inputs(c - u0, length).lpNorm<Eigen::Infinity>() < options.distinct;
+      near |= scaled_inputs(c - sample->y.head<6>(), length).lpNorm<Eigen::Infinity>() < options.distinct;
     if (near) continue;
+    RedundancySample lifted;
+    if (out.coarse_sampling) {  // the coarse sample's wrenches, onto this model's rails
+      lifted.z = sample->z;
+      if (!walker.project(&lifted.z, 30)) continue;
+      lifted.y = chart.inverse_unknowns(lifted.z, walker.point());
+      // The projection may move the inputs (past a limit, or to another
+      // sheet): the tests on them again.
+      if (!inputs_within_limits(manipulator->model, lifted.y.head<6>())) continue;
+      for (const Inputs& c : chosen)
+        near |= scaled_inputs(c - lifted.y.head<6>(), length).lpNorm<Eigen::Infinity>() < options.distinct;
+      if (near || !chart.compliance(walker.point(), &lifted.compliance)) continue;
+      sample = &lifted;
+    }
+    const RedundancySample& s = *sample;
+    const Inputs u0 = s.y.head<6>();
     const EquilibriumAnalysis a0 = analyze_inverse_point(problem, s.y);
     if (!a0.stable) continue;
     chosen.push_back(u0);
@@ -144,7 +155,7 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
   // the request is not met.
   std::sort(polish_from.begin(), polish_from.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(options.polish) &&
+  for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(polish) &&
                      !out_of_time();
        ++i) {
     Eigen::VectorXd y = polish_from[i].second;
@@ -160,6 +171,86 @@ GlobalSearchResult search_globally(const InverseEquilibrium& problem, const Inve
     consider(y, f, a, false);
     out.polished_best = true;
   }
+}
+
+// The sampling the search ranks: of this model, or (sampling_segments) of
+// the same strips in fewer segments. The tip wrenches chart the equilibria
+// of both alike, so a coarse sample's z is lifted onto this model's rails
+// by a projection (search_samples); the sampling then costs the same at
+// every n. `known` points go with their wrenches.
+std::shared_ptr<const RedundancySampling> sampling_for(const InverseEquilibrium& problem,
+                                                       const InverseObjective& objective,
+                                                       const RedundancySamplingOptions& sampling,
+                                                       const GlobalSearchOptions& options,
+                                                       const std::vector<Eigen::VectorXd>& known, bool* coarse) {
+  std::shared_ptr<const Manipulator> m = problem.manipulator();
+  const int segments = m->model.discretization.segments;
+  // Only an objective of the compliance ranks without the sample's y.
+  *coarse = objective.uses_stiffness() && options.sampling_segments > 0 && segments > options.sampling_segments;
+  std::vector<Eigen::VectorXd> seeds = known;
+  if (*coarse) {
+    Model model = m->model;
+    model.discretization.segments = options.sampling_segments;
+    const WrenchChart fine(m, problem.pose(), problem.load());
+    m = make_manipulator(model);
+    const WrenchChart chart(m, problem.pose(), problem.load());
+    ChartPoint point = chart.make_point();
+    seeds.clear();
+    for (const Eigen::VectorXd& y : known) {
+      const ChartWrenches z = fine.wrenches_of(y);
+      if (chart.shoot(z, false, &point)) seeds.push_back(chart.inverse_unknowns(z, point));
+    }
+  }
+  if (options.use_cache) return cached_redundancy(m, problem.pose(), problem.load(), sampling, seeds, options.deadline);
+  return std::make_shared<const RedundancySampling>(
+      sample_redundancy(m, problem.pose(), problem.load(), sampling, seeds, options.deadline));
+}
+
+}  // namespace
+
+GlobalSearchResult search_globally(const InverseEquilibrium& problem, const InverseObjective& objective,
+                                   InverseBackend* local, const GlobalSearchOptions& options,
+                                   const std::vector<Eigen::VectorXd>& known) {
+  if (std::string why; !options.validate(&why)) throw std::invalid_argument(why);
+  const auto t0 = Clock::now();
+  GlobalSearchResult out;
+  // A request that a point can meet (a target) is first looked for in the
+  // quick sampling; what is met there stands (stable and exact, as below).
+  if (objective.states_request() && options.quick_nodes > 0 && options.quick_nodes < options.sampling.max_nodes) {
+    RedundancySamplingOptions quick = options.sampling;
+    quick.max_nodes = options.quick_nodes;
+    out.sampling = sampling_for(problem, objective, quick, options, known, &out.coarse_sampling);
+    // A walk that ended before its cap covered the whole set: the whole
+    // search is this one (with the polish). Not so a sampling moved from a
+    // nearby pose (no walk: its moves are its seeds).
+    const bool whole_set =
+        out.sampling->complete && !out.sampling->reused && out.sampling->node_solves < quick.max_nodes;
+    search_samples(problem, objective, local, options, whole_set ? options.polish : 0, out);
+    if (out.met || whole_set || options.deadline.passed()) {
+      out.quick = !whole_set && out.met;
+      if (!out.sampling->complete || (out.polished && out.local.status == SolveStatus::kTimeLimit) ||
+          (!out.met && !whole_set))  // the deadline kept the whole search from starting
+        out.time_limit_reached = true;
+      out.time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      return out;
+    }
+  }
+  GlobalSearchResult whole;
+  whole.sampling = sampling_for(problem, objective, options.sampling, options, known, &whole.coarse_sampling);
+  search_samples(problem, objective, local, options, options.polish, whole);
+  // The quick stage's best, where the whole search did not improve on it.
+  if (out.found && (!whole.found || out.value < whole.value)) {
+    whole.found = true;
+    whole.y = out.y;
+    whole.value = out.value;
+    whole.analysis = out.analysis;
+    whole.stationary = out.stationary;
+    whole.met = out.met;
+    whole.polished_best = false;
+  }
+  whole.refined += out.refined;
+  whole.time_limit_reached |= out.time_limit_reached;
+  out = std::move(whole);
   if (!out.sampling->complete || (out.polished && out.local.status == SolveStatus::kTimeLimit))
     out.time_limit_reached = true;
   out.time_s = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -86,6 +86,9 @@ bool RedundancySamplingOptions::validate(std::string* why) const {
   if (!(step > 1e-3 && step <= 1.0)) os << "step must be in (0.001, 1], got " << step;
   else if (random_seeds < 0) os << "random_seeds must be >= 0, got " << random_seeds;
   else if (!(seed_range > 0 && std::isfinite(seed_range))) os << "seed_range must be positive, got " << seed_range;
+  else if (stressed_seeds < 0) os << "stressed_seeds must be >= 0, got " << stressed_seeds;
+  else if (stressed_seeds > 0 && !(stressed_range >= seed_range && std::isfinite(stressed_range)))
+    os << "stressed_range must be at least seed_range (" << seed_range << "), got " << stressed_range;
   else if (max_nodes < 1) os << "max_nodes must be >= 1, got " << max_nodes;
   else if (!(limit_margin >= 0 && std::isfinite(limit_margin))) os << "limit_margin must be >= 0, got " << limit_margin;
   else return true;
@@ -132,12 +135,30 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
   }
   std::mt19937 rng(options.seed);
   std::uniform_real_distribution<double> uniform(-options.seed_range, options.seed_range);
-  for (int s = 0; s < options.random_seeds && !out_of_time(); ++s) {
+  // Stressed seeds: two strips pushing against each other through the
+  // platform (kinked, drives passed) carry opposite tip wrenches of tens of
+  // EI/L^2, which cancel there and leave the third strip's wrench as it was.
+  // A random self-stress of one pair, log-uniform in size from seed_range
+  // to stressed_range, on top of a random seed.
+  std::uniform_real_distribution<double> log_spread(0.0, std::log(options.stressed_range / options.seed_range));
+  std::uniform_int_distribution<int> pair(0, 2);
+  for (int s = 0; s < options.random_seeds + options.stressed_seeds && !out_of_time(); ++s) {
     ChartWrenches z;
     for (int i = 0; i < 6; ++i) z(i) = uniform(rng) * chart.wrench_scale()(i);
     // Moments about the world origin from tip moments.
     for (int j = 0; j < 2; ++j) z(3 * j + 2) += se2::cross(clamp_frame(model, j, pose).t, z.segment<2>(3 * j));
-    if (walker.project(&z, 30)) seeds.push_back(z);
+    if (s >= options.random_seeds) {  // spatial, so that the pair cancels exactly
+      const double spread = std::exp(log_spread(rng));
+      Eigen::Vector3d stress;
+      for (int i = 0; i < 3; ++i) stress(i) = spread * uniform(rng) * chart.wrench_scale()(i);
+      const int p = pair(rng);  // 0: strips 1-2, 1: strips 1-3, 2: strips 2-3 (F_3 is implicit)
+      if (p != 2) z.head<3>() += stress;
+      if (p == 0) z.tail<3>() -= stress;
+      if (p == 2) z.tail<3>() += stress;
+    }
+    // A stressed seed that is to land does so in a few iterations; most do
+    // not, and 30 iterations each cost the quick search ~15 % (the study).
+    if (walker.project(&z, s < options.random_seeds ? 30 : 12)) seeds.push_back(z);
   }
   out.seeds_on_rails = int(seeds.size());
 
@@ -233,7 +254,7 @@ std::string cache_key(const Model& model, const Wrench& load, const RedundancySa
   std::ostringstream os;
   os.precision(17);
   os << model_to_json(model).dump() << '|' << load.transpose() << '|' << o.step << ',' << o.random_seeds << ','
-     << o.seed_range << ',' << o.max_nodes << ',' << o.seed << ',' << o.limit_margin;
+     << o.seed_range << ',' << o.stressed_seeds << ',' << o.stressed_range << ',' << o.max_nodes << ',' << o.seed << ',' << o.limit_margin;
   return os.str();
 }
 
@@ -269,6 +290,7 @@ std::shared_ptr<const RedundancySampling> cached_redundancy(const std::shared_pt
     for (const RedundancySample& s : nearby->samples) seeds.push_back(s.y);
     RedundancySamplingOptions reuse = options;
     reuse.random_seeds = 0;
+    reuse.stressed_seeds = 0;
     reuse.walk = false;
     fresh = sample_redundancy(manipulator, pose, load, reuse, seeds, deadline);
     fresh.reused = true;

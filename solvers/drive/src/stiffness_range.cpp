@@ -51,6 +51,7 @@ StiffnessRangeResult stiffness_range(const Model& model, const Pose& pose, const
   const auto polish = has_inverse_backend("ipopt") ? make_inverse_backend("ipopt", polish_options) : nullptr;
   GlobalSearchOptions search = options.search;
   search.deadline = options.deadline;
+  search.sampling_segments = 0;  // the least stiffness and --samples are the samples themselves, of this model
   bool out_of_time = false;
   const ForwardLayout FL{model.passive_joints_per_limb()};
 

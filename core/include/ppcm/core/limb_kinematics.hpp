@@ -59,7 +59,8 @@ se2::Vec2 limb_tip_point_third_derivative(const LimbKinematics& kin, int i, int 
 
 // g(a) = d/d theta_a sum_{i,k} P(i, k) f . d^2 p_tip/(d theta_i d theta_k)
 // with P (m x m) and f held: the joint gradient of <P, limb_tip_force_hessian>.
-// O(m^2), without forming the third-derivative tensor.
+// O(m^2), without forming the third-derivative tensor. The solvers use the
+// O(m) shells form below; this one is the tests' reference for it.
 void limb_tip_force_hessian_gradient(const LimbKinematics& kin, const se2::Vec2& f,
                                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> g);
 

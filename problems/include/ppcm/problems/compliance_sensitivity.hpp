@@ -26,6 +26,8 @@
 // the chain, limb_kinematics.hpp), O(n) from the n x 3 blocks of W.
 #pragma once
 
+#include <functional>
+
 #include <Eigen/Core>
 
 #include "ppcm/problems/equilibrium_analysis.hpp"
@@ -39,6 +41,17 @@ namespace ppcm {
 // equilibrium). method = kDense: the dense reference only.
 bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
                             const Eigen::Matrix3d* G, Eigen::VectorXd* gradient,
+                            AnalysisMethod method = AnalysisMethod::kAutomatic);
+
+// The same with a weight that depends on C itself (the stiffness
+// objectives' G is a function of K = C^-1), from one KKT solve: weight(C, &G)
+// is called with the symmetric C once it is known. False, with C filled, if
+// the weight refuses (or is empty while a gradient is asked for). The weight
+// runs inside the solve's per-thread workspace: it must not call these
+// functions itself.
+using ComplianceWeight = std::function<bool(const Eigen::Matrix3d& C, Eigen::Matrix3d* G)>;
+bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
+                            const ComplianceWeight& weight, Eigen::VectorXd* gradient,
                             AnalysisMethod method = AnalysisMethod::kAutomatic);
 
 // C and, if D is not null, dC/dy (9 x layout size; row a + 3b is dC_ab/dy,

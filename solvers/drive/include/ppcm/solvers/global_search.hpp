@@ -20,6 +20,10 @@
 // Only stable points are kept. The best wins: where the request cannot be
 // met (a target stiffness out of reach), it is the nearest attainable one
 // in the objective's own metric.
+// A target is first sought in a quick sampling (the same seeds, a short
+// walk: quick_nodes), steps 2-3 only; where it is met there, that is the
+// answer, else the whole search follows. Most targets are met there (the
+// study: about 3 in 4, and the median time per solve 6x lower).
 #pragma once
 
 #include <memory>
@@ -36,10 +40,25 @@ namespace ppcm {
 
 struct GlobalSearchOptions {
   RedundancySamplingOptions sampling;
-  int candidates = 16;     // at most this many candidates refined
+  // At most this many candidates refined. The search stops at the first
+  // that meets the request, so more cost only where it is hard or not met
+  // (the study, seeds 4 and 5: 16 met 49 and 46 of 50 targets, 64 met 50
+  // and 47, with the same median time).
+  int candidates = 64;
   int refine_iterations = 30;  // Levenberg-Marquardt iterations per candidate
   int polish = 1;          // while unmet, the backend polishes this many of the best refined points
   double distinct = 0.25;  // candidates this far apart in the input metric (q / L, psi) at least
+  // A target (an objective whose request a point meets) is first looked
+  // for in a quick sampling: the same seeds, walked for at most this many
+  // moves (RedundancySamplingOptions::max_nodes). Where the request is met
+  // there, that answer stands; otherwise the whole sampling follows. 0: off.
+  int quick_nodes = 600;
+  // The stiffness objectives' samplings are made on the same strips in this
+  // many segments where the model has more (0: always on the model itself):
+  // the tip wrenches chart both alike, and each candidate is projected onto
+  // the model's own rails before it is analysed and refined. The sampling
+  // then costs the same at every n.
+  int sampling_segments = 40;
   bool use_cache = true;
   // After it nothing new starts (sampling, refinement, polish): the best
   // stable point so far is returned with time_limit_reached. The local
@@ -50,13 +69,17 @@ struct GlobalSearchOptions {
 };
 
 struct GlobalSearchResult {
+  // Of the model, or of its coarse version (coarse_sampling: samples' y are
+  // then of that one's layout; their z and compliance carry over).
   std::shared_ptr<const RedundancySampling> sampling;
+  bool coarse_sampling = false;
   int positive_samples = 0;  // samples with a positive definite compliance (necessary for stability, not sufficient)
   int refined = 0;         // candidates refined in the chart
   bool found = false;      // a stable point exists
   bool polished = false;   // the local backend ran
   bool polished_best = false;  // the best point came from its converged solve
   bool met = false;        // the objective's request holds there
+  bool quick = false;      // the answer came from the quick sampling (sampling is that one)
   bool stationary = false; // the best point is a stationary point of the chart's refinement
   Eigen::VectorXd y;       // the best stable point
   double value = 0.0;      // the objective there

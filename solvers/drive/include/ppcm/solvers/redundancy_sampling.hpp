@@ -4,8 +4,10 @@
 // Method (problems/wrench_chart.hpp gives the explicit O(n) shooting):
 // - Seeds: points of wrench space z = (F_1, F_2) projected onto the
 //   solution set (every base on its rail) by minimum-norm Gauss-Newton:
-//   random ones on the scale EI/L^2, EI/L, and the fitted wrenches of
-//   beam-theory shapes bowed each way. The tip wrenches chart every strip
+//   random ones on the scale EI/L^2, EI/L, the same with a large
+//   self-stress of one pair of strips added (opposite wrenches that cancel
+//   on the platform: strips pushing against each other), and the fitted
+//   wrenches of beam-theory shapes bowed each way. The tip wrenches chart every strip
 //   shape, so the seeds fall on the sheets of the solution set (working
 //   modes, limb orders). Points the caller knows (a feasible point, a cached
 //   sampling at a nearby pose) are seeds too.
@@ -54,6 +56,13 @@ struct RedundancySamplingOptions {
   double step = 0.6;         // spacing in the inputs (q / L, psi [rad])
   int random_seeds = 200;    // wrench-space seeds projected onto the rails
   double seed_range = 3.0;   // their spread, in EI/L^2 and EI/L
+  // Random seeds plus a self-stress of one pair of strips, its size
+  // log-uniform from seed_range to stressed_range. Some stable targets of the
+  // study have tip forces of 60-140 EI/L^2 that nearly cancel between two
+  // strips. Over the study's seeds 1-5 (250 targets, 64 candidates) the
+  // default meets 247 with these seeds and 242 without them.
+  int stressed_seeds = 100;
+  double stressed_range = 100.0;
   int max_nodes = 20000;     // bound on the projections
   unsigned seed = 1;         // of the random wrench seeds
   // Walks continue this far past the prismatic limits, and this over a
