@@ -1,5 +1,6 @@
 #include "ppcm/solvers/redundancy_sampling.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -140,7 +141,9 @@ RedundancySampling sample_redundancy(const std::shared_ptr<const Manipulator>& m
   // EI/L^2, which cancel there and leave the third strip's wrench as it was.
   // A random self-stress of one pair, log-uniform in size from seed_range
   // to stressed_range, on top of a random seed.
-  std::uniform_real_distribution<double> log_spread(0.0, std::log(options.stressed_range / options.seed_range));
+  // (Its range is only checked when there are stressed seeds: never below 0.)
+  std::uniform_real_distribution<double> log_spread(
+      0.0, std::max(0.0, std::log(options.stressed_range / options.seed_range)));
   std::uniform_int_distribution<int> pair(0, 2);
   for (int s = 0; s < options.random_seeds + options.stressed_seeds && !out_of_time(); ++s) {
     ChartWrenches z;
