@@ -3,6 +3,10 @@
 //                             stiffness (the K of a known equilibrium at its
 //                             own pose), no cached sampling: the global search
 //                             from nothing.
+//   stiffness/max/cold/n      one ppcm::solve_inverse of max-stiffness along x
+//                             at the same pose, no cached sampling (n = 20,
+//                             100, 1000: the sampling and the first
+//                             refinements on n = 40 above n = 40).
 //   stiffness/track/n         one step of InverseTracker along a path of
 //                             attainable targets (the K of the equilibria
 //                             along an input path), warm from the previous
@@ -12,7 +16,9 @@
 //   forward/newton/warm/n     the closed-form Newton forward solve from its
 //                             own answer: the unit the others are read in.
 // Counters: converged (0/1; for track, every step), samples; for the cold
-// search, the walk's moves and whether the quick sampling met the target.
+// search, the walk's moves and whether the quick sampling met the target;
+// for max-stiffness, whether the backend polished (0: the chart's Newton
+// ended at a minimum).
 #include <optional>
 
 #include <benchmark/benchmark.h>
@@ -63,24 +69,41 @@ std::optional<PathOfTargets> targets_along_a_path(const Model& m, int points) {
   return p;
 }
 
-void global_cold(benchmark::State& state) {
-  const Model m = model_with(int(state.range(0)));
-  const auto path = targets_along_a_path(m, 1);
-  if (!path) return state.SkipWithError("no known equilibrium");
-  const auto objective = make_target_stiffness_objective(path->K[0]);
+// Cold solve_inverse calls (no cached sampling) of `objective` at `pose`,
+// timed; the last result, with the counters converged and samples set.
+InverseResult time_cold_solves(benchmark::State& state, const Model& m, const Pose& pose,
+                               const InverseObjective& objective) {
   InverseSolveOptions opt;
   opt.global.use_cache = false;
   InverseResult r;
   for (auto _ : state) {
-    r = solve_inverse(m, path->poses[0], kLoad, *objective, opt);
+    r = solve_inverse(m, pose, kLoad, objective, opt);
     benchmark::DoNotOptimize(r.y.data());
   }
   state.counters["converged"] = r.report.converged();
   state.counters["samples"] = r.global ? double(r.global->sampling->samples.size()) : 0.0;
+  return r;
+}
+
+void global_cold(benchmark::State& state) {
+  const Model m = model_with(int(state.range(0)));
+  const auto path = targets_along_a_path(m, 1);
+  if (!path) return state.SkipWithError("no known equilibrium");
+  const InverseResult r = time_cold_solves(state, m, path->poses[0], *make_target_stiffness_objective(path->K[0]));
   state.counters["walk_moves"] = r.global ? double(r.global->sampling->node_solves) : 0.0;
   state.counters["quick"] = r.global && r.global->quick;  // met in the quick sampling
 }
 BENCHMARK(global_cold)->Name("stiffness/global/cold")->Arg(20)->Arg(60)->Arg(100)->Unit(benchmark::kMillisecond);
+
+void max_cold(benchmark::State& state) {
+  const Model m = model_with(int(state.range(0)));
+  const auto path = targets_along_a_path(m, 1);
+  if (!path) return state.SkipWithError("no known equilibrium");
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), characteristic_length(m));
+  const InverseResult r = time_cold_solves(state, m, path->poses[0], *objective);
+  state.counters["polished"] = r.global && r.global->polished;
+}
+BENCHMARK(max_cold)->Name("stiffness/max/cold")->Arg(20)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 void track(benchmark::State& state) {
   const Model m = model_with(int(state.range(0)));

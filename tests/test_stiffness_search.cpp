@@ -12,6 +12,7 @@
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/inverse_objectives.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
+#include "ppcm/solvers/global_search.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
 #include "ppcm/solvers/inverse_tracking.hpp"
 #include "ppcm/solvers/redundancy_sampling.hpp"
@@ -164,6 +165,90 @@ TEST(GlobalSearch, AFineModelIsSearchedOnACoarseSampling) {
   EXPECT_EQ(checked, 3);
 }
 
+// Max-stiffness's least-squares residuals do not vanish at its optimum, so
+// the refinement's Gauss-Newton stops short of it (at (0, 0.2, 0) along x,
+// ~5e-5 above it: the premise). Newton in the chart (step 4) ends at a
+// minimum, which is then not polished; a polish by ipopt from there is the
+// check: it converges where it starts (inputs within 1e-6, the value within
+// 1e-9 relative: two stationarity tolerances). Four directions at one pose,
+// and two optima on a prismatic limit (q2 = -0.2 m, the premise) at
+// another, where the Newton holds q2 on the limit (within 1e-11 of it);
+// and two along phi whose optimum lies on a limit (q3 = 0.2 m, q1 = -0.2 m)
+// where, without the limit's curvature, the face looks like a saddle (the
+// refinement and the search ended there unconverged before). ~2 s.
+TEST(GlobalSearch, ChartNewtonEndsWhereIpoptDoesForMaxStiffness) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the independent polish (PPCM_WITH_IPOPT=OFF)";
+  const Model model = default_model();
+  const auto manipulator = make_manipulator(model);
+  const auto ipopt = make_inverse_backend("ipopt");
+  struct Case {
+    Pose pose;
+    Eigen::Vector3d direction;
+    int on_limit;  // the prismatic input at a limit at the optimum (-1: none)
+  };
+  const Pose centre(0.0, 0.2, 0.0), tilted(-0.03, 0.18, -0.4), turned(0.05, 0.2, 0.3);
+  for (const Case& c : {Case{centre, {1, 0, 0}, -1}, Case{centre, {0, 1, 0}, -1}, Case{centre, {0, 0, 1}, -1},
+                        Case{centre, {1, 1, 0}, -1}, Case{tilted, {1, 0, 0}, 2}, Case{tilted, {0, 1, 0}, 2},
+                        Case{tilted, {0, 0, 1}, 0}, Case{turned, {0, 0, 1}, 4}}) {
+    SCOPED_TRACE("pose " + std::to_string(c.pose(0)) + "," + std::to_string(c.pose(1)) + "," +
+                 std::to_string(c.pose(2)) + " direction " + std::to_string(c.direction(0)) + "," +
+                 std::to_string(c.direction(1)) + "," + std::to_string(c.direction(2)));
+    const InverseEquilibrium problem(manipulator, c.pose, Wrench::Zero());
+    const auto objective = make_max_stiffness_objective(c.direction, characteristic_length(model));
+    GlobalSearchOptions options;
+    const GlobalSearchResult g = search_globally(problem, *objective, ipopt.get(), options);
+    ASSERT_TRUE(g.found);
+    EXPECT_TRUE(g.stationary);
+    EXPECT_FALSE(g.polished);
+    EXPECT_TRUE(g.analysis.stable);
+    for (int i : {0, 2, 4}) {
+      const double to_limit = std::min(g.y(i) - model.prismatic_limits.min, model.prismatic_limits.max - g.y(i));
+      EXPECT_EQ(to_limit < 1e-11 * characteristic_length(model), i == c.on_limit) << "q" << i / 2 + 1 << " " << g.y(i);
+    }
+    if (c.pose == centre && c.direction == Eigen::Vector3d(1, 0, 0)) {  // the premise
+      options.newton_iterations = 0;
+      const GlobalSearchResult refined = search_globally(problem, *objective, nullptr, options);
+      ASSERT_TRUE(refined.found);
+      EXPECT_FALSE(refined.stationary);
+      EXPECT_GT(refined.value, g.value * (1 + 1e-6));
+    }
+    Eigen::VectorXd y = g.y;
+    const SolveReport polish = ipopt->solve(problem, *objective, &y);
+    // On a limit ipopt ends ~1e-8 inside it, where ppcm's verdict (a limit
+    // active within 1e-12) does not count it active: there only its point
+    // is compared.
+    if (c.on_limit < 0) EXPECT_TRUE(polish.converged()) << polish.message;
+    double f;
+    ASSERT_TRUE(objective->evaluate(problem, y, &f, nullptr));
+    EXPECT_NEAR(f, g.value, 1e-9 * g.value);
+    EXPECT_LE((y - g.y).head<6>().lpNorm<Eigen::Infinity>(), 1e-6);
+  }
+}
+
+// On a coarse sampling (n = 200 searched on n = 40) the candidates are
+// refined on the coarse model and only the best fine_candidates again at
+// n = 200: the max-stiffness optimum along x is the one a search on the
+// model's own sampling finds (all 64 candidates refined at n = 200), to
+// 1e-9 relative (two stationary points of one basin). ~3 s.
+TEST(GlobalSearch, TheCoarseRefinementFindsTheFineSearchsMaxStiffness) {
+  Model model = default_model();
+  model.discretization.segments = 200;
+  const InverseEquilibrium problem(make_manipulator(model), Pose(0.0, 0.2, 0.0), Wrench::Zero());
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitX(), characteristic_length(model));
+  GlobalSearchOptions options;
+  options.use_cache = false;
+  const GlobalSearchResult coarse = search_globally(problem, *objective, nullptr, options);
+  options.sampling_segments = 0;
+  const GlobalSearchResult fine = search_globally(problem, *objective, nullptr, options);
+  ASSERT_TRUE(coarse.found && fine.found);
+  EXPECT_TRUE(coarse.coarse_sampling);
+  EXPECT_FALSE(fine.coarse_sampling);
+  EXPECT_TRUE(coarse.stationary && fine.stationary);
+  EXPECT_TRUE(coarse.analysis.stable);
+  EXPECT_NEAR(coarse.value, fine.value, 1e-9 * fine.value);
+  EXPECT_EQ(coarse.y.size(), fine.y.size());
+}
+
 // The cache holds quick samplings too, and a request 1 mm from a cached
 // pose moves one's samples there without a walk: such a sampling is no
 // whole set, so an unattainable target there is still sought in the whole
@@ -279,6 +364,14 @@ TEST(RedundancySampling, RefusesBadStressedSeedAndQuickStageOptions) {
   g.sampling_segments = -1;
   EXPECT_FALSE(g.validate(&why));
   EXPECT_NE(why.find("sampling_segments must be >= 0, got -1"), std::string::npos) << why;
+  g = GlobalSearchOptions();
+  g.fine_candidates = 0;
+  EXPECT_FALSE(g.validate(&why));
+  EXPECT_NE(why.find("fine_candidates must be >= 1, got 0"), std::string::npos) << why;
+  g = GlobalSearchOptions();
+  g.newton_iterations = -2;
+  EXPECT_FALSE(g.validate(&why));
+  EXPECT_NE(why.find("newton_iterations must be >= 0, got -2"), std::string::npos) << why;
 }
 
 // The cache: a repeated request is the same sampling; a request 1 mm away

@@ -39,6 +39,8 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
                    {"samples_stiffness_positive", g.positive_samples},
                    {"refined", g.refined},
                    {"polished", g.polished},
+                   {"stationary", g.stationary},
+                   {"coarse_sampling", g.coarse_sampling},
                    {"sampling_reused", g.sampling->reused},
                    {"quick_sampling", g.quick},
                    {"sampling_time_s", g.sampling->time_s},

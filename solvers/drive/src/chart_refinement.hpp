@@ -26,4 +26,24 @@ bool value_at(const InverseEquilibrium& problem, const InverseObjective& objecti
 double refine_in_chart(const InverseEquilibrium& problem, const InverseObjective& objective, ChartWalker& walker,
                        int max_iterations, ChartWrenches* z, bool* stationary = nullptr);
 
+// Newton's method on the objective over the solution set, in the same
+// tangent coordinates: its exact gradient (df/dy dy/dz); its Hessian by
+// differences of that gradient along the tangent basis, each carried back
+// by projection onto the tangent space at z; lifted to positive definite and
+// damped until a trial within the limits descends. Inputs at a limit are
+// held as in refine_in_chart and moved onto it; there the step is that of
+// the Lagrangian (the limit's own curvature differenced the same way), and
+// a saddle on a face is left along its negative curvature. Where the
+// refinement's Gauss-Newton converges linearly (residuals that do not vanish
+// at the optimum: max-stiffness), this converges quadratically, and its test
+// says whether the end is a minimum. Any objective (only its value and
+// gradient are used). Returns f at the final z (infinity if it cannot be
+// evaluated) and leaves the walker's point there. *stationary: it ended at a
+// local minimum on the set within the limits: in the directions the limits
+// leave free, a positive definite Hessian whose Newton step predicts a
+// decrease below 1e-12 of |f|; every held input within 1e-11 (input metric)
+// of its limit, with a multiplier of the right sign.
+double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective& objective, ChartWalker& walker,
+                       int max_iterations, ChartWrenches* z, bool* stationary = nullptr);
+
 }  // namespace ppcm::drive_detail

@@ -21,6 +21,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using drive_detail::ChartWalker;
+using drive_detail::newton_in_chart;
 using drive_detail::refine_in_chart;
 using drive_detail::value_at;
 
@@ -31,9 +32,11 @@ bool GlobalSearchOptions::validate(std::string* why) const {
   std::ostringstream os;
   if (candidates < 1) os << "candidates must be >= 1, got " << candidates;
   else if (refine_iterations < 0) os << "refine_iterations must be >= 0, got " << refine_iterations;
+  else if (newton_iterations < 0) os << "newton_iterations must be >= 0, got " << newton_iterations;
   else if (polish < 0) os << "polish must be >= 0, got " << polish;
   else if (quick_nodes < 0) os << "quick_nodes must be >= 0, got " << quick_nodes;
   else if (sampling_segments < 0) os << "sampling_segments must be >= 0, got " << sampling_segments;
+  else if (fine_candidates < 1) os << "fine_candidates must be >= 1, got " << fine_candidates;
   else if (!(distinct >= 0)) os << "distinct must be >= 0, got " << distinct;
   else return true;
   *why = os.str();
@@ -42,7 +45,66 @@ bool GlobalSearchOptions::validate(std::string* why) const {
 
 namespace {
 
-// Steps 2-4 on one sampling (already in out.sampling); `polish`: how many
+// The same strips in `segments` segments.
+std::shared_ptr<const Manipulator> coarse_manipulator(const Manipulator& m, int segments) {
+  Model model = m.model;
+  model.discretization.segments = segments;
+  return make_manipulator(model);
+}
+
+// The first stage of the refinement on a coarse sampling: the candidates
+// (distinct, stable), in rank order, each analysed and refined on the
+// coarse model itself, where a refinement costs ~n_coarse / n of one here.
+// Returns them with their refined wrenches (and their samples), by refined
+// value; it stops at one that meets the objective's request there. The
+// fine stage lifts the best few onto this model's rails and refines them
+// again, from near their optimum.
+struct CoarselyRefined {
+  RedundancySample refined;
+  int index;  // the sample it was refined from
+};
+std::vector<CoarselyRefined> refine_coarsely(const InverseEquilibrium& problem, const InverseObjective& objective,
+                                              const GlobalSearchOptions& options, const RedundancySampling& sampling,
+                                              const std::vector<int>& ranked, int* refined) {
+  const auto m = coarse_manipulator(*problem.manipulator(), options.sampling_segments);
+  const InverseEquilibrium coarse(m, problem.pose(), problem.load());
+  const WrenchChart chart(m, problem.pose(), problem.load());
+  ChartWalker walker(chart);
+  std::vector<std::pair<double, CoarselyRefined>> staged;
+  std::vector<Inputs> chosen;
+  for (const int index : ranked) {
+    if (int(chosen.size()) >= options.candidates || options.deadline.passed()) break;
+    const RedundancySample& s = sampling.samples[index];
+    bool near = false;
+    for (const Inputs& c : chosen)
+      near |= scaled_inputs(c - s.y.head<6>(), m->characteristic_length).lpNorm<Eigen::Infinity>() < options.distinct;
+    if (near || !analyze_inverse_point(coarse, s.y).stable) continue;
+    chosen.push_back(s.y.head<6>());
+    RedundancySample r = s;
+    double f;
+    if (!objective.value_at_compliance(s.compliance, &f)) continue;
+    if ((objective.forms() & kLeastSquares) && options.refine_iterations > 0) {
+      ++*refined;
+      refine_in_chart(coarse, objective, walker, options.refine_iterations, &r.z);
+      double fr;
+      if (chart.compliance(walker.point(), &r.compliance) && objective.value_at_compliance(r.compliance, &fr) &&
+          fr < f) {
+        r.y = chart.inverse_unknowns(r.z, walker.point());
+        f = fr;
+      } else {
+        r = s;
+      }
+    }
+    staged.push_back({f, {std::move(r), index}});
+    if (objective.states_request() && objective.met(f, nullptr)) break;
+  }
+  std::stable_sort(staged.begin(), staged.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<CoarselyRefined> out;
+  for (auto& [f, r] : staged) out.push_back(std::move(r));
+  return out;
+}
+
+// Steps 2-5 on one sampling (already in out.sampling); `polish`: how many
 // refined points the backend may polish.
 void search_samples(const InverseEquilibrium& problem, const InverseObjective& objective, InverseBackend* local,
                     const GlobalSearchOptions& options, int polish, GlobalSearchResult& out) {
@@ -100,25 +162,46 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
     out.met = objective.states_request() && objective.met(f, nullptr);
   };
 
-  // 3. Refine the best distinct stable candidates in the chart.
+  // 3. Refine the best distinct stable candidates in the chart. On a
+  // coarse sampling first on the coarse model (refine_coarsely), then the
+  // best fine_candidates of those here.
   const bool least_squares = (objective.forms() & kLeastSquares) != 0;
+  // Each candidate, and (coarse) its sample to lift where the refined
+  // point does not lift within the limits (an optimum on a limit lifts
+  // onto the fine rails a little past it).
+  std::vector<std::pair<const RedundancySample*, const RedundancySample*>> queue;
+  std::vector<CoarselyRefined> staged;
+  int limit = options.candidates;
+  if (out.coarse_sampling) {
+    std::vector<int> order;
+    for (const Ranked& r : ranked) order.push_back(r.index);
+    staged = refine_coarsely(problem, objective, options, *out.sampling, order, &out.refined);
+    for (const CoarselyRefined& r : staged) queue.push_back({&r.refined, &out.sampling->samples[r.index]});
+    limit = options.fine_candidates;
+  } else {
+    for (const Ranked& r : ranked) queue.push_back({&out.sampling->samples[r.index], nullptr});
+  }
   std::vector<std::pair<double, Eigen::VectorXd>> polish_from;  // refined stable points by value
   std::vector<Inputs> chosen;
-  for (const Ranked& r : ranked) {
-    if (out.met || int(chosen.size()) >= options.candidates || out_of_time()) break;
-    const RedundancySample* sample = &out.sampling->samples[r.index];
+  for (auto [sample, fallback] : queue) {
+    if (out.met || int(chosen.size()) >= limit || out_of_time()) break;
     bool near = false;
     for (const Inputs& c : chosen)
       near |= scaled_inputs(c - sample->y.head<6>(), length).lpNorm<Eigen::Infinity>() < options.distinct;
     if (near) continue;
     RedundancySample lifted;
-    if (out.coarse_sampling) {  // the coarse sample's wrenches, onto this model's rails
-      lifted.z = sample->z;
-      if (!walker.project(&lifted.z, 30)) continue;
-      lifted.y = chart.inverse_unknowns(lifted.z, walker.point());
+    if (out.coarse_sampling) {  // the coarse point's wrenches, onto this model's rails
       // The projection may move the inputs (past a limit, or to another
       // sheet): the tests on them again.
-      if (!inputs_within_limits(manipulator->model, lifted.y.head<6>())) continue;
+      bool within = false;
+      for (const RedundancySample* from : {sample, fallback}) {
+        lifted.z = from->z;
+        within = walker.project(&lifted.z, 30) &&
+                 inputs_within_limits(manipulator->model, chart.inverse_unknowns(lifted.z, walker.point()).head<6>());
+        if (within) break;
+      }
+      if (!within) continue;
+      lifted.y = chart.inverse_unknowns(lifted.z, walker.point());
       for (const Inputs& c : chosen)
         near |= scaled_inputs(c - lifted.y.head<6>(), length).lpNorm<Eigen::Infinity>() < options.distinct;
       if (near || !chart.compliance(walker.point(), &lifted.compliance)) continue;
@@ -150,11 +233,30 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
     }
   }
 
-  // 4. The local backend's own optimum from the best refined points (it
+  // 4. Newton in the chart from the best, while the request is not met.
+  if (out.found && !out.met && options.newton_iterations > 0 && !out_of_time()) {
+    ChartWrenches z = chart.wrenches_of(out.y);
+    bool stationary = false;
+    newton_in_chart(problem, objective, walker, options.newton_iterations, &z, &stationary);
+    const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
+    double f;
+    if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value) {
+      const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
+      if (a.stable) {
+        const bool still = out.stationary && f == out.value;  // the refinement's stationary point, unmoved
+        out.found = false;  // replaces the best even at an equal value: it may be stationary
+        consider(y, f, a, stationary || still);
+        polish_from.push_back({f, y});
+      }
+    }
+  }
+
+  // 5. The local backend's own optimum from the best refined points (it
   // has the input bounds, which the refinement only slides along), while
-  // the request is not met.
+  // the request is not met and the best is not a minimum within the limits.
   std::sort(polish_from.begin(), polish_from.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (out.stationary && !options.polish_stationary) polish = 0;
   for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(polish) &&
                      !out_of_time();
        ++i) {
@@ -189,10 +291,8 @@ std::shared_ptr<const RedundancySampling> sampling_for(const InverseEquilibrium&
   *coarse = objective.uses_stiffness() && options.sampling_segments > 0 && segments > options.sampling_segments;
   std::vector<Eigen::VectorXd> seeds = known;
   if (*coarse) {
-    Model model = m->model;
-    model.discretization.segments = options.sampling_segments;
     const WrenchChart fine(m, problem.pose(), problem.load());
-    m = make_manipulator(model);
+    m = coarse_manipulator(*m, options.sampling_segments);
     const WrenchChart chart(m, problem.pose(), problem.load());
     ChartPoint point = chart.make_point();
     seeds.clear();

@@ -169,8 +169,12 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
         // A stationary point of the refinement on the solution set is an
         // optimum (of the least-squares form) in its own right.
         rep.status = SolveStatus::kConverged;
-        os << "; a stationary point of the refinement (" << solver << " did not converge from it"
-           << (g.polished ? ": " + g.local.message : "") << ")";
+        if (g.polished)
+          os << "; a stationary point of the refinement (" << solver << " did not converge from it: "
+             << g.local.message << ")";
+        else
+          os << "; a minimum on the solution set (stationary in the chart's refinement or Newton; not polished by "
+             << solver << ", which would only confirm it)";
       } else {
         rep.status = SolveStatus::kNoProgress;
         os << "; " << solver << " did not converge from the best point"

@@ -14,9 +14,12 @@
 //    Jacobians: the compliance sensitivity chained with the chart's dy/dz;
 //    each step projected back onto the rails). Stop early when the
 //    objective's request is met.
-// 4. Unless met, polish the best few with the local backend (its own test
-//    of optimality, and the input bounds); objectives without a
-//    least-squares form go to it directly.
+// 4. Unless met, finish the best with Newton's method in the chart (an
+//    exact gradient, a differenced Hessian): quadratic where the
+//    refinement's Gauss-Newton is linear, and a test of a local minimum.
+// 5. Unless met, or the best is such a minimum within the limits (the
+//    backend could only confirm it), polish the best few with the local
+//    backend (its own test of optimality, and the input bounds).
 // Only stable points are kept. The best wins: where the request cannot be
 // met (a target stiffness out of reach), it is the nearest attainable one
 // in the objective's own metric.
@@ -46,7 +49,14 @@ struct GlobalSearchOptions {
   // and 47, with the same median time).
   int candidates = 64;
   int refine_iterations = 30;  // Levenberg-Marquardt iterations per candidate
+  // Newton iterations in the chart from the best refined point (0: none).
+  int newton_iterations = 20;
   int polish = 1;          // while unmet, the backend polishes this many of the best refined points
+  // Whether the backend polishes a best point that step 4 found stationary
+  // (a local minimum on the solution set, no input at a limit). It lands on
+  // the same point, at a cost: at n = 1000 an Ipopt polish takes ~25 s
+  // (dense per-limb KKT blocks), the chart's Newton ~0.1 s.
+  bool polish_stationary = false;
   double distinct = 0.25;  // candidates this far apart in the input metric (q / L, psi) at least
   // A target (an objective whose request a point meets) is first looked
   // for in a quick sampling: the same seeds, walked for at most this many
@@ -59,6 +69,11 @@ struct GlobalSearchOptions {
   // the model's own rails before it is analysed and refined. The sampling
   // then costs the same at every n.
   int sampling_segments = 40;
+  // On such a coarse sampling the candidates are refined on the coarse
+  // model first, and the best this many of them lifted onto the model's
+  // rails and refined again there (at n = 1000, 64 refinements at full n
+  // took ~2.2 s).
+  int fine_candidates = 4;
   bool use_cache = true;
   // After it nothing new starts (sampling, refinement, polish): the best
   // stable point so far is returned with time_limit_reached. The local
@@ -80,7 +95,7 @@ struct GlobalSearchResult {
   bool polished_best = false;  // the best point came from its converged solve
   bool met = false;        // the objective's request holds there
   bool quick = false;      // the answer came from the quick sampling (sampling is that one)
-  bool stationary = false; // the best point is a stationary point of the chart's refinement
+  bool stationary = false; // the best point is a stationary point of the chart's refinement or Newton
   Eigen::VectorXd y;       // the best stable point
   double value = 0.0;      // the objective there
   EquilibriumAnalysis analysis;
