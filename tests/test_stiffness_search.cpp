@@ -211,13 +211,18 @@ TEST(GlobalSearch, ChartNewtonEndsWhereIpoptDoesForMaxStiffness) {
       ASSERT_TRUE(refined.found);
       EXPECT_FALSE(refined.stationary);
       EXPECT_GT(refined.value, g.value * (1 + 1e-6));
+      // Without the Newton the backend polishes (the refinement's test is
+      // first order only).
+      EXPECT_TRUE(search_globally(problem, *objective, ipopt.get(), options).polished);
     }
     Eigen::VectorXd y = g.y;
     const SolveReport polish = ipopt->solve(problem, *objective, &y);
     // On a limit ipopt ends ~1e-8 inside it, where ppcm's verdict (a limit
     // active within 1e-12) does not count it active: there only its point
     // is compared.
-    if (c.on_limit < 0) EXPECT_TRUE(polish.converged()) << polish.message;
+    if (c.on_limit < 0) {
+      EXPECT_TRUE(polish.converged()) << polish.message;
+    }
     double f;
     ASSERT_TRUE(objective->evaluate(problem, y, &f, nullptr));
     EXPECT_NEAR(f, g.value, 1e-9 * g.value);

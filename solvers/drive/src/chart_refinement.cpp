@@ -258,7 +258,7 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
     // Stationary: in the directions the limits leave free, a positive
     // definite Hessian (of the Lagrangian) whose Newton step predicts a
     // decrease below 1e-12 of |f|; inputs held at a limit lie on it (within
-    // 1e-11) with non-negative multipliers (the gradient pushes them out).
+    // 1e-11) with positive multipliers (the gradient pushes them out).
     // escape: at a saddle (a negative curvature in the free directions), the
     // unit direction of the least one, downhill, added to the trials (the
     // lifted Newton step has no part in it where the gradient has none).
@@ -269,7 +269,8 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
       const Eigen::MatrixXd H_free = N.transpose() * H_L * N;
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig(H_free);
       const Eigen::VectorXd b = H_free.ldlt().solve(-N.transpose() * g);
-      optimum = free_eig.eigenvalues()(0) > 1e-12 * h_scale && 0.5 * b.dot(H_free * b) <= 1e-12 * std::abs(f) + 1e-300;
+      // (1e-6: above the differenced Hessian's error, ~1e-7 of its scale.)
+      optimum = free_eig.eigenvalues()(0) > 1e-6 * h_scale && 0.5 * b.dot(H_free * b) <= 1e-12 * std::abs(f) + 1e-300;
       if (free_eig.eigenvalues()(0) < -1e-8 * h_scale) {
         escape = (N * free_eig.eigenvectors().col(0)).normalized();
         if (escape.dot(g) > 0) escape = -escape;
@@ -283,8 +284,9 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
         }
       }
     }
-    if (!held.held.empty())
-      optimum = optimum && held.gap <= 1e-11 && multipliers.minCoeff() >= -1e-8 * multipliers.cwiseAbs().maxCoeff();
+    // Every held input with a multiplier that counts (kept): one near 0
+    // leaves the second order off that limit untested.
+    if (!held.held.empty()) optimum = optimum && held.gap <= 1e-11 && kept.size() == held.held.size();
     if (optimum) {
       if (stationary) *stationary = true;
       break;

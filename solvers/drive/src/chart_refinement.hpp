@@ -40,9 +40,10 @@ double refine_in_chart(const InverseEquilibrium& problem, const InverseObjective
 // gradient are used). Returns f at the final z (infinity if it cannot be
 // evaluated) and leaves the walker's point there. *stationary: it ended at a
 // local minimum on the set within the limits: in the directions the limits
-// leave free, a positive definite Hessian whose Newton step predicts a
-// decrease below 1e-12 of |f|; every held input within 1e-11 (input metric)
-// of its limit, with a multiplier of the right sign.
+// leave free, a positive definite Hessian (least eigenvalue above 1e-6 of
+// the largest) whose Newton step predicts a decrease below 1e-12 of |f|;
+// every held input within 1e-11 (input metric) of its limit, with a
+// multiplier of the right sign above 1e-6 of the largest.
 double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective& objective, ChartWalker& walker,
                        int max_iterations, ChartWrenches* z, bool* stationary = nullptr);
 

@@ -234,29 +234,32 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
   }
 
   // 4. Newton in the chart from the best, while the request is not met.
+  // Its verdict replaces the refinement's (a first-order test only).
+  bool minimum = false;  // the Newton ended at a minimum
   if (out.found && !out.met && options.newton_iterations > 0 && !out_of_time()) {
     ChartWrenches z = chart.wrenches_of(out.y);
     bool stationary = false;
-    newton_in_chart(problem, objective, walker, options.newton_iterations, &z, &stationary);
-    const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
-    double f;
-    if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value) {
-      const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
-      if (a.stable) {
-        const bool still = out.stationary && f == out.value;  // the refinement's stationary point, unmoved
-        out.found = false;  // replaces the best even at an equal value: it may be stationary
-        consider(y, f, a, stationary || still);
-        polish_from.push_back({f, y});
+    if (std::isfinite(newton_in_chart(problem, objective, walker, options.newton_iterations, &z, &stationary))) {
+      const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
+      double f;
+      if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value) {
+        const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
+        if (a.stable) {
+          out.found = false;  // replaces the best even at an equal value: its verdict stands
+          consider(y, f, a, stationary);
+          minimum = stationary;
+          polish_from.push_back({f, y});
+        }
       }
     }
   }
 
   // 5. The local backend's own optimum from the best refined points (it
   // has the input bounds, which the refinement only slides along), while
-  // the request is not met and the best is not a minimum within the limits.
+  // the request is not met and the best is not a minimum by the Newton.
   std::sort(polish_from.begin(), polish_from.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (out.stationary && !options.polish_stationary) polish = 0;
+  if (minimum && !options.polish_stationary) polish = 0;
   for (size_t i = 0; local && out.found && !out.met && i < polish_from.size() && i < size_t(polish) &&
                      !out_of_time();
        ++i) {

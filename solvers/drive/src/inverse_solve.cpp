@@ -173,8 +173,8 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
           os << "; a stationary point of the refinement (" << solver << " did not converge from it: "
              << g.local.message << ")";
         else
-          os << "; a minimum on the solution set (stationary in the chart's refinement or Newton; not polished by "
-             << solver << ", which would only confirm it)";
+          os << "; a minimum on the solution set by the chart's Newton (not polished by " << solver
+             << ", which would only confirm it)";
       } else {
         rep.status = SolveStatus::kNoProgress;
         os << "; " << solver << " did not converge from the best point"

@@ -52,10 +52,11 @@ struct GlobalSearchOptions {
   // Newton iterations in the chart from the best refined point (0: none).
   int newton_iterations = 20;
   int polish = 1;          // while unmet, the backend polishes this many of the best refined points
-  // Whether the backend polishes a best point that step 4 found stationary
-  // (a local minimum on the solution set, no input at a limit). It lands on
-  // the same point, at a cost: at n = 1000 an Ipopt polish takes ~25 s
-  // (dense per-limb KKT blocks), the chart's Newton ~0.1 s.
+  // Whether the backend polishes a best point that step 4's Newton found
+  // to be a local minimum on the solution set within the limits (inputs
+  // on a limit included). It lands on the same point, at a cost: at
+  // n = 1000 an Ipopt polish takes ~25 s (dense per-limb KKT blocks), the
+  // chart's Newton ~0.1 s.
   bool polish_stationary = false;
   double distinct = 0.25;  // candidates this far apart in the input metric (q / L, psi) at least
   // A target (an objective whose request a point meets) is first looked
@@ -95,7 +96,9 @@ struct GlobalSearchResult {
   bool polished_best = false;  // the best point came from its converged solve
   bool met = false;        // the objective's request holds there
   bool quick = false;      // the answer came from the quick sampling (sampling is that one)
-  bool stationary = false; // the best point is a stationary point of the chart's refinement or Newton
+  // The best point is a stationary point: of the chart's refinement (first
+  // order), or where step 4 ran, a minimum by its Newton (second order).
+  bool stationary = false;
   Eigen::VectorXd y;       // the best stable point
   double value = 0.0;      // the objective there
   EquilibriumAnalysis analysis;
