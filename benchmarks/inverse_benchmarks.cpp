@@ -97,7 +97,7 @@ void cold(benchmark::State& state, const std::string& objective_name, const std:
   }
   state.counters["converged"] = r.report.converged() ? 1 : 0;
   state.counters["iterations"] = r.report.iterations;
-  state.counters["objective"] = r.objective_value;
+  state.counters["objective"] = r.objective_value.value_or(-1.0);  // -1: none (see "converged")
 }
 
 int register_all() {

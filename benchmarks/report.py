@@ -151,6 +151,8 @@ def plot(path, png, analysis_path=None):
         ax = axes[0][1]
         labels = {"AnalysisStructured": "analysis, O(n) (chain_hessian)",
                   "AnalysisDense": "analysis, dense reference",
+                  "ComplianceJacobianStructured": "C and dC/dy, O(n) (compliance_sensitivity)",
+                  "ComplianceJacobianDense": "C and dC/dy, dense reference",
                   "ForwardWarmAndAnalysis": "warm newton solve + analysis"}
         for kind, rows in sorted(analysis_runs(analysis_path).items()):
             ns = sorted(rows)
@@ -158,7 +160,7 @@ def plot(path, png, analysis_path=None):
         ns = [20, 5120]
         ax.loglog(ns, [5e-7 * n for n in ns], "k:", label="~ n")
         ax.set_xlabel("segments per strip n")
-        ax.set_ylabel("time [s]")
+        ax.set_ylabel("time per call [s]")
         ax.set_title("stiffness, compliance and stability analysis")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)

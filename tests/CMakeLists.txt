@@ -22,6 +22,9 @@ add_executable(ppcm_forward_tests
   test_time_limits.cpp
 )
 target_link_libraries(ppcm_forward_tests PRIVATE ppcm::solvers GTest::gtest_main)
+# test_newton.cpp tests the structured step's block elimination, a header
+# private to the newton backend.
+target_include_directories(ppcm_forward_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/newton)
 gtest_discover_tests(ppcm_forward_tests DISCOVERY_TIMEOUT 60)
 
 # The tool, run as a user runs it: exit codes and messages.

@@ -40,6 +40,9 @@ void expect_same(const ForwardEquilibrium& fwd, const Eigen::VectorXd& state, bo
   EXPECT_EQ(s.wrenches_unique, d.wrenches_unique);
   EXPECT_NEAR(s.stability_margin, d.stability_margin, 1e-12 * scale + 1e-8 * std::abs(d.stability_margin));
   EXPECT_LE((s.compliance - d.compliance).norm(), tol * d.compliance.norm());
+  EXPECT_EQ(s.has_compliance, d.has_compliance);
+  // Where K is regular the compliance is computed, its inverse.
+  if (s.stiffness) EXPECT_TRUE(s.has_compliance);
   ASSERT_EQ(s.stiffness.has_value(), d.stiffness.has_value());
   if (s.stiffness) EXPECT_LE((*s.stiffness - *d.stiffness).norm(), tol * d.stiffness->norm());
   *structured += s.structured;
@@ -90,6 +93,9 @@ TEST(StructuredAnalysis, StraightHomeFallsBack) {
   EXPECT_EQ(s.stable, d.stable);
   EXPECT_EQ(s.stability_margin, d.stability_margin);
   EXPECT_EQ(s.compliance, d.compliance);
+  // Straight strips hold the platform rigidly along them: C is singular, and
+  // still computed (its projection on the free platform motions).
+  EXPECT_TRUE(s.has_compliance);
 }
 
 // Every sample of the redundancy at (0, 0.2 m, 0), the redundancy

@@ -186,6 +186,23 @@ TEST(Cli, InverseUnreachablePoseExitsOne) {
   EXPECT_TRUE(j["inputs"].is_null());
 }
 
+
+TEST(Cli, InverseShowsNoObjectiveValueWhereItCannotBeEvaluated) {
+  // At the straight pose (0, L, 0) the strips are straight and inextensible:
+  // the compliance is singular, so max-stiffness has no value at the start
+  // and a local solve cannot leave it. Its point is shown, its value is not.
+  if (!ppcm::has_inverse_backend("nlopt")) GTEST_SKIP() << "needs nlopt (PPCM_WITH_NLOPT=OFF)";
+  const Outcome r = run("inverse --json --pose 0,0.25,0 --objective max-stiffness --direction 0,1,0 --search local --solver nlopt");
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "numerical_failure");
+  EXPECT_NE(j["message"].template get<std::string>().find("cannot be evaluated"), std::string::npos) << j["message"];
+  EXPECT_EQ(j["inputs"].size(), 6u);
+  EXPECT_TRUE(j["objective"]["value"].is_null()) << j["objective"];
+  // The text form says so instead of printing a number.
+  const Outcome text = run("inverse --pose 0,0.25,0 --objective max-stiffness --direction 0,1,0 --search local --solver nlopt");
+  EXPECT_NE(text.out.find("cannot be evaluated at these inputs"), std::string::npos) << text.out;
+}
 TEST(Cli, InverseBadInputIsRefusedNamingTheValue) {
   expect_refused("inverse --pose 0.01,0.24", "--pose");
   expect_refused("inverse --pose 0.01,0.24,nan", "'nan'");

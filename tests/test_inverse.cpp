@@ -104,7 +104,7 @@ TEST(Inverse, NearestTracksBackToTheEquilibriumsOwnInputs) {
   const InverseResult r = solve_inverse(m, f.state.tail<3>(), Wrench(0.3, -0.5, 0.01), nearest, o);
   ASSERT_TRUE(r.report.converged()) << r.report.message;
   EXPECT_LT((r.inputs - u).lpNorm<Eigen::Infinity>(), 1e-6);
-  EXPECT_LT(r.objective_value, 1e-10);
+  EXPECT_LT(r.objective_value.value(), 1e-10);
   expect_forward_reaches(m, r, f.state.tail<3>(), Wrench(0.3, -0.5, 0.01));
 }
 
@@ -186,7 +186,7 @@ TEST(Inverse, AKnownStiffnessIsRecovered) {
   const auto objective = make_target_stiffness_objective(k.K);
   const InverseResult r = solve_inverse(k.model, k.pose, Wrench::Zero(), *objective, {});
   ASSERT_TRUE(r.report.converged()) << r.report.message;
-  EXPECT_LT(r.objective_value, 1e-4);
+  EXPECT_LT(r.objective_value.value(), 1e-4);
   ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
   // K within 1 % in every direction, measured relative to the target.
   EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, k.K), 0.01);
@@ -225,7 +225,7 @@ TEST(Inverse, AnUnattainableTargetIsReportedWithItsBestPoint) {
   EXPECT_FALSE(r.report.converged());
   EXPECT_EQ(r.report.status, SolveStatus::kInfeasible);
   EXPECT_TRUE(r.has_point);
-  EXPECT_GT(r.objective_value, 1e-2);
+  EXPECT_GT(r.objective_value.value(), 1e-2);
   EXPECT_NE(r.report.message.find("not attainable"), std::string::npos) << r.report.message;
 }
 

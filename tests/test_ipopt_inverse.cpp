@@ -306,7 +306,7 @@ TEST(IpoptInverse, UnattainableTargetEndsAtABestPointThatMissesIt) {
     const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), *target, o);
     EXPECT_FALSE(r.report.converged()) << r.report.message;
     EXPECT_TRUE(r.has_point);
-    EXPECT_GT(r.objective_value, 1.0);
+    EXPECT_GT(r.objective_value.value(), 1.0);
   }
 }
 

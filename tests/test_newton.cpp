@@ -3,8 +3,11 @@
 // configuration, and option checking.
 #include <cmath>
 
+#include <Eigen/LU>
+#include <Eigen/QR>
 #include <gtest/gtest.h>
 
+#include "arrowhead_solve.hpp"  // solvers/newton: the structured step's block elimination
 #include "ppcm/solvers/equilibrated_solve.hpp"
 #include "ppcm/problems/forward_residual.hpp"
 #include "ppcm/solvers/dense_newton_system.hpp"
@@ -160,6 +163,69 @@ TEST(SmallLu, SolvesLikeEigensPartialPivLu) {
     check_small_lu<12>(seed);
     check_small_lu<27>(seed);
   }
+}
+
+}  // namespace
+}  // namespace ppcm
+
+namespace ppcm {
+namespace {
+
+// A reduced forward system with the arrowhead's zero blocks: limb blocks D_j
+// that are stiff along one direction (condition ~1e5, as a strip's tip
+// compliance), pose columns P_j, platform rows -I and E.
+ArrowheadSolve::Matrix arrowhead_system(unsigned seed, double stiff_ratio) {
+  std::srand(seed);
+  ArrowheadSolve::Matrix A = ArrowheadSolve::Matrix::Zero();
+  for (int j = 0; j < 3; ++j) {
+    const Eigen::Matrix3d Q = Eigen::Matrix3d::Random().householderQr().householderQ();
+    A.block<3, 3>(3 * j, 3 * j) = Q * Eigen::Vector3d(1.0, 0.3, stiff_ratio).asDiagonal() * Q.transpose();
+    A.block<3, 3>(3 * j, 9) = Eigen::Matrix3d::Random();
+    A.block<3, 3>(9, 3 * j) = -Eigen::Matrix3d::Identity();
+  }
+  A.block<3, 3>(9, 9) = 0.1 * Eigen::Matrix3d::Random();
+  return A;
+}
+
+TEST(ArrowheadSolve, AgreesWithLuWithinItsBackwardError) {
+  // Limb blocks from a strip-like 1e-5 to a contrived 1e-11 stiffness ratio:
+  // the plain elimination's backward error grows to ~1e-6 at 1e-11, and the
+  // refinement brings every one of these to round-off.
+  for (double ratio : {1e-5, 1e-8, 1e-11})
+    for (unsigned seed : {1u, 2u, 3u, 4u}) {
+      const ArrowheadSolve::Matrix A = arrowhead_system(seed, ratio);
+      const ArrowheadSolve::Vector b = ArrowheadSolve::Vector::Random();
+      ArrowheadSolve solve;
+      ArrowheadSolve::Vector x;
+      ASSERT_TRUE(solve.solve(A, b, &x)) << ratio << " " << seed;
+      EXPECT_LE(ArrowheadSolve::componentwise_backward_error(A, b, x), ArrowheadSolve::kBackwardError);
+      // Forward error <= condition number x backward error: cond(A) is at
+      // most 1e4 for these seeds, so 1e-8 bounds it (measured <= 3e-14).
+      const ArrowheadSolve::Vector reference = A.fullPivLu().solve(b);
+      EXPECT_LT((x - reference).norm(), 1e-8 * reference.norm()) << ratio << " " << seed;
+    }
+}
+
+TEST(ArrowheadSolve, RefusesASingularLimbBlock) {
+  // Straight inextensible strips: a limb block singular along the strip.
+  ArrowheadSolve::Matrix A = arrowhead_system(5, 0.0);
+  const ArrowheadSolve::Vector b = ArrowheadSolve::Vector::Random();
+  ArrowheadSolve solve;
+  ArrowheadSolve::Vector x;
+  EXPECT_FALSE(solve.solve(A, b, &x));
+}
+
+TEST(ArrowheadSolve, BackwardErrorIsTheComponentwiseOne) {
+  // A = I, b = 1, x = (1 + d) 1: |A x - b| = d, |A||x| + |b| = 2 + d.
+  const ArrowheadSolve::Matrix A = ArrowheadSolve::Matrix::Identity();
+  const ArrowheadSolve::Vector b = ArrowheadSolve::Vector::Ones();
+  const double d = 1e-6;
+  // 1 + d is rounded by ~1e-16, 1e-10 of d.
+  EXPECT_NEAR(ArrowheadSolve::componentwise_backward_error(A, b, (1 + d) * b), d / (2 + d), 1e-9 * d);
+  EXPECT_EQ(ArrowheadSolve::componentwise_backward_error(A, b, b), 0.0);
+  ArrowheadSolve::Vector x = b;
+  x(3) = NAN;
+  EXPECT_TRUE(std::isnan(ArrowheadSolve::componentwise_backward_error(A, b, x)));
 }
 
 }  // namespace

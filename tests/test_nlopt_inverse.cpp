@@ -124,7 +124,7 @@ TEST(NloptInverse, NearestAgreesWithNewtonAndRoundTrips) {
     // lambda ~ 1 in this metric: newton stops at tangent steps <= 1e-7,
     // SLSQP at a projected gradient <= 1e-5 |g| with |g| <= 0.6, so f
     // agrees to ~2e-11 and the inputs to ~6e-6 (measured: 4e-15, 7e-11).
-    EXPECT_NEAR(r.objective_value, reference.objective_value, 1e-10);
+    EXPECT_NEAR(r.objective_value.value(), reference.objective_value.value(), 1e-10);
     EXPECT_LT((r.inputs - reference.inputs).cwiseProduct(nearest.weights().cwiseSqrt()).lpNorm<Eigen::Infinity>(),
               1e-5);
     const InverseEquilibrium problem(m, pose, Wrench::Zero());
@@ -159,7 +159,7 @@ TEST(NloptInverse, MinEnergyLowersTheEnergyOfTheFeasibleStartAndIsLocallyOptimal
     o.solver = "nlopt";
     const InverseResult r = solve_inverse(m, pose, Wrench::Zero(), *energy, o);
     ASSERT_TRUE(r.report.converged()) << r.report.message;
-    EXPECT_NEAR(r.objective_value, value_of(*energy, problem, y), 1e-12);
+    EXPECT_NEAR(r.objective_value.value(), value_of(*energy, problem, y), 1e-12);
   }
 }
 
@@ -210,7 +210,7 @@ TEST(NloptInverse, InputLimitsAreActiveBounds) {
   for (int j = 0; j < 3; ++j) at_limit += std::abs(std::abs(y(2 * j + 1)) - 0.03) < 1e-12;
   EXPECT_GE(at_limit, 1);
   EXPECT_LE(residual_inf(problem, y), 1e-9);
-  EXPECT_GT(value_of(nearest, problem, y), unbounded.objective_value);
+  EXPECT_GT(value_of(nearest, problem, y), unbounded.objective_value.value());
   expect_round_trip(problem, y);
   expect_no_feasible_descent(problem, nearest, y);
 }
@@ -256,7 +256,7 @@ TEST(NloptInverse, AnAttainableTargetStiffnessIsFoundAgain) {
     o.solver = "nlopt-global";
     const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
     ASSERT_TRUE(r.report.converged()) << r.report.message;
-    EXPECT_LT(r.objective_value, 1e-8);  // measured 1e-24: the target itself
+    EXPECT_LT(r.objective_value.value(), 1e-8);  // measured 1e-24: the target itself
     ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
     // Within 1 % in every direction (the README's claim).
     EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, K), 0.01);
@@ -279,7 +279,7 @@ TEST(NloptInverse, TargetStiffnessFromNearbyInputsConvergesLocally) {
   o.start_inputs = u + (Inputs() << 0.002, -0.03, 0.001, 0.02, -0.002, 0.03).finished();
   const InverseResult r = solve_inverse(m, f.state.tail<3>(), load, *target, o);
   ASSERT_TRUE(r.report.converged()) << r.report.message;
-  EXPECT_LT(r.objective_value, 1e-8);
+  EXPECT_LT(r.objective_value.value(), 1e-8);
   ASSERT_TRUE(r.equilibrium.analysis.stiffness.has_value());
   EXPECT_LT(relative_stiffness_error(*r.equilibrium.analysis.stiffness, *f.analysis.stiffness), 0.01);
 }

@@ -306,12 +306,12 @@ TEST(GlobalSearch, NearestAttainableIsNoWorseThanTwentyLocalStarts) {
     if (r.has_point && r.equilibrium.report.converged() && r.equilibrium.analysis.stable &&
         r.pose_error.lpNorm<Eigen::Infinity>() <= 1e-8) {
       ++local_answers;
-      best_local = std::min(best_local, r.objective_value);
+      best_local = std::min(best_local, r.objective_value.value());
     }
   }
   ASSERT_GT(local_answers, 0);
   // 1e-9 relative: two converged optima of the same basin differ by round-off.
-  EXPECT_LE(global.objective_value, best_local * (1 + 1e-9)) << local_answers << " local answers";
+  EXPECT_LE(global.objective_value.value(), best_local * (1 + 1e-9)) << local_answers << " local answers";
 }
 
 // stiffness-range at one pose: the greatest stiffness along x is at least

@@ -65,7 +65,8 @@ SE2 exp(const Tangent& tau, Jac* J_g_tau) {
 }
 
 Tangent log(const SE2& g, Jac* J_tau_g) {
-  const double th = wrap_angle(g.angle);
+  // Within (-pi, pi] already (the usual case): no sin, cos and atan2.
+  const double th = g.angle > -M_PI && g.angle <= M_PI ? g.angle : wrap_angle(g.angle);
   const Coefficients k = coefficients(th);
   const double A = k.A, B = k.c1 * th;
   const double d = A * A + B * B;  // det V > 0 for |theta| <= pi

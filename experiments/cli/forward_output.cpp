@@ -51,7 +51,7 @@ ojson forward_json(const Model& model, const ForwardResult& r) {
     }
   }
   j["tip_wrenches"] = has_state ? wrenches : ojson();
-  j["compliance"] = has_state ? rows(r.analysis.compliance) : ojson();
+  j["compliance"] = has_state && r.analysis.has_compliance ? rows(r.analysis.compliance) : ojson();
   j["stiffness"] = has_state && r.analysis.stiffness ? rows(*r.analysis.stiffness) : ojson();
   j["stable"] = has_state ? ojson(r.analysis.stable) : ojson();
   j["stability_margin"] =
@@ -108,7 +108,9 @@ std::string forward_text(const ojson& j) {
     os << "stiffness   K = d(fx, fy, mz)/d(x, y, phi) [N/m, N/rad; N m/m, N m/rad]\n";
     if (j["stiffness"].is_null()) os << "            undefined: C is singular (a direction the strips hold rigidly)\n";
     else os << matrix_text(j["stiffness"], "          ");
-    os << "compliance  C = K^-1\n" << matrix_text(j["compliance"], "          ");
+    os << "compliance  C = K^-1\n";
+    if (j["compliance"].is_null()) os << "            undefined: K is singular (a direction the platform moves in freely)\n";
+    else os << matrix_text(j["compliance"], "          ");
     os << "tip wrench  (fx N, fy N, mz N m about the tip) on each strip\n";
     for (size_t k = 0; k < j["tip_wrenches"].size(); ++k) {
       const auto& w = j["tip_wrenches"][k];

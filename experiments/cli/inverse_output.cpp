@@ -26,7 +26,7 @@ ojson inverse_json(const Model& model, const Wrench& load, const InverseObjectiv
     }
   j["inputs"] = point ? inputs : ojson();
   j["motor_angles"] = point ? motors : ojson();
-  j["objective"] = {{"name", objective.name()}, {"value", point ? ojson(r.objective_value) : ojson()}};
+  j["objective"] = {{"name", objective.name()}, {"value", r.objective_value ? ojson(*r.objective_value) : ojson()}};
   j["inverse_solver"] = r.report.solver;
   j["inverse_iterations"] = r.report.iterations;
   j["tracking_steps"] = r.tracking_steps;
@@ -75,8 +75,13 @@ std::string inverse_text(const ojson& j) {
     for (int k = 0; k < 3; ++k)
       os << "limb " << k + 1 << " (" << j["motor_angles"][k][0].get<double>() << ", "
          << j["motor_angles"][k][1].get<double>() << ") rad" << (k < 2 ? "; " : "\n");
-    os << "objective   " << j["objective"]["name"].get<std::string>() << " = " << j["objective"]["value"].get<double>()
-       << (j["meets_request"].get<bool>() ? "" : "  (DOES NOT MEET THE REQUEST)") << "\n";
+    const ojson& value = j["objective"]["value"];
+    os << "objective   " << j["objective"]["name"].get<std::string>() << " = ";
+    if (value.is_null())
+      os << "(cannot be evaluated at these inputs)";
+    else
+      os << value.get<double>();
+    os << (j["meets_request"].get<bool>() ? "" : "  (DOES NOT MEET THE REQUEST)") << "\n";
   }
   if (!j["pose_error"].is_null()) {
     ojson f = j;

@@ -96,6 +96,7 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
     if (limbs_regular && ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
       out.compliance = W * eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
                        eig.eigenvectors().transpose() * W.transpose();
+      out.has_compliance = true;
       if (dw == 3) out.stiffness = W * S * W.transpose();
     }
   }
@@ -253,6 +254,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
   out->stable = margin > 0;
   if (ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
     out->compliance = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+    out->has_compliance = true;
     out->stiffness = S;
   }
   out->structured = true;

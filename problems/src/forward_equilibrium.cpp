@@ -6,10 +6,14 @@ namespace ppcm {
 
 using se2::SE2;
 
+namespace {
+// Clamp j in the platform frame: the strip arrives along the clamp frame's
+// x axis, the platform's +y turned by clamp_angles[j].
+SE2 clamp_in_platform(const Model& model, int j) { return {model.attachments[j], M_PI / 2 + model.clamp_angles[j]}; }
+}  // namespace
+
 se2::SE2 clamp_frame(const Model& model, int j, const Pose& pose) {
-  const SE2 P{pose.head<2>(), pose(2)};
-  const SE2 a{model.attachments[j], M_PI / 2 + model.clamp_angles[j]};
-  return se2::compose(P, a);
+  return se2::compose(SE2{pose.head<2>(), pose(2)}, clamp_in_platform(model, j));
 }
 
 Eigen::Matrix3d platform_twist_jacobian(const Pose& pose) {
@@ -62,6 +66,7 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
   const int np = L.np;
   const Pose pose = x.segment<3>(L.pose());
   const Eigen::Matrix3d T = platform_twist_jacobian(pose);
+  const Eigen::Matrix2d R_platform = SE2{pose.head<2>(), pose(2)}.rotation();
 
   Eigen::Vector3d platform = spatial_load(pose);
   d.J_load_pose.setZero();
@@ -78,11 +83,25 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
     d.joints[j].tail(np) = x.segment(L.theta(j), np);
     limb_forward_kinematics(chain, d.joints[j], &d.kin[j]);
 
-    const SE2 E = se2::compose(d.kin[j].tip, se2::inverse(clamp_frame(model(), j, pose)));
+    // E = g_tip clamp^-1 with clamp = P a_j, written out with the platform's
+    // rotation taken once: se2's compose, inverse and adjoint would take a
+    // sine and cosine each (five per limb and evaluation).
+    const SE2& tip = d.kin[j].tip;
+    const SE2 a = clamp_in_platform(model(), j);
+    const se2::Vec2 clamp_t = pose.head<2>() + R_platform * a.t;
+    const double E_angle = tip.angle - (pose(2) + a.angle);
+    const Eigen::Matrix2d R_E = SE2{se2::Vec2::Zero(), E_angle}.rotation();
+    const SE2 E{tip.t - R_E * clamp_t, E_angle};
     Eigen::Matrix3d J_c_E;
     d.closure[j] = se2::log(E, &J_c_E);
-    d.J_closure_tip[j] = J_c_E * se2::adjoint(se2::inverse(E));  // left perturbation of g_tip
-    d.J_closure_pose[j] = -J_c_E * T;                             // right perturbation of E by -delta
+    // Ad(E^-1), E^-1 = (-R_E^T t_E, -angle): [R_E^T, (u_y, -u_x); 0, 1] with u = -R_E^T t_E.
+    const se2::Vec2 u = -(R_E.transpose() * E.t);
+    Eigen::Matrix3d Ad_E_inv = Eigen::Matrix3d::Identity();
+    Ad_E_inv.topLeftCorner<2, 2>() = R_E.transpose();
+    Ad_E_inv(0, 2) = u.y();
+    Ad_E_inv(1, 2) = -u.x();
+    d.J_closure_tip[j] = J_c_E * Ad_E_inv;  // left perturbation of g_tip
+    d.J_closure_pose[j] = -J_c_E * T;       // right perturbation of E by -delta
 
     const Eigen::Vector3d F = x.segment<3>(L.wrench(j));
     platform -= F;

@@ -39,7 +39,8 @@ class NewtonBackend final : public ForwardBackend {
       DeflatedSystem deflated(system, deflation);
       return newton_solve(deflated, options_, x);
     };
-    const Eigen::VectorXd x0 = *x;
+    const bool seek = seek_stable_ && deflation.roots.empty();
+    const Eigen::VectorXd x0 = seek ? *x : Eigen::VectorXd();  // the start, for seek_stable only
     auto solve_once = [&] {
       if constexpr (std::is_same_v<System, DenseNewtonSystem>) {
         ForwardResidual residual(problem);
@@ -53,7 +54,7 @@ class NewtonBackend final : public ForwardBackend {
     rep = solve_once();
     // Deflated solves look for every root, stable or not.
     // Not after the deadline: the stability analysis alone is O(n^3).
-    if (seek_stable_ && deflation.roots.empty() && !options_.deadline.passed()) rep = seek_stable(problem, x0, std::move(rep), x, solve_once);
+    if (seek && !options_.deadline.passed()) rep = seek_stable(problem, x0, std::move(rep), x, solve_once);
     rep.solver = name_;
     return rep;
   }

@@ -56,7 +56,12 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
   A.block<3, 3>(9, 9) = problem_.held_pose() ? Eigen::Matrix3d::Identity() : data.J_load_pose;
   b.segment<3>(9) = -r.segment<3>(L.platform_row());
 
-  ws_.reduced_solve.solve(A, b, singular_rcond_, &ws_.z, info);
+  if (ws_.arrowhead_solve.solve(A, b, &ws_.z)) {
+    info->minimum_norm = false;
+    info->predicted_merit = 0.0;
+  } else {
+    ws_.reduced_solve.solve(A, b, singular_rcond_, &ws_.z, info);
+  }
   dx->resize(L.size());
   for (int j = 0; j < kNumLimbs; ++j) {
     const auto& Y = ws_.response[j];

@@ -3,7 +3,9 @@
 // block K_p - K_J is lower triangular and K_J is semi-separable
 // (K_J(i,k) = omega_k a_i - omega_i a_k), so eliminating a limb's joints is a
 // forward substitution with running sums: O(n) per limb. What remains is a
-// 12 x 12 system in (F_1, F_2, F_3, pose). An iteration costs O(n).
+// 12 x 12 system in (F_1, F_2, F_3, pose), block-arrowhead: solved by block
+// elimination where its blocks are clearly regular (arrowhead_solve.hpp),
+// by an equilibrated 12 x 12 LU otherwise. An iteration costs O(n).
 //
 // The hot path allocates nothing: every buffer lives in a
 // StructuredNewtonWorkspace that the backend keeps across solves, and the
@@ -15,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "arrowhead_solve.hpp"
 #include "ppcm/solvers/equilibrated_solve.hpp"
 #include "limb_elimination.hpp"
 
@@ -34,7 +37,8 @@ struct StructuredNewtonWorkspace {
   std::array<Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor>, kNumLimbs> response;
   Eigen::Matrix<double, 12, 12> A;
   Eigen::Matrix<double, 12, 1> b, z;
-  EquilibratedSolve<Eigen::Matrix<double, 12, 12>> reduced_solve;
+  ArrowheadSolve arrowhead_solve;
+  EquilibratedSolve<Eigen::Matrix<double, 12, 12>> reduced_solve;  // where the blocks are not clearly regular
 
   // Sizes the buffers for the problem (allocates only when the size changes)
   // and forgets any kinematics held from another problem.

@@ -1,5 +1,6 @@
 #include "ppcm/solvers/newton.hpp"
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -7,6 +8,11 @@
 namespace ppcm {
 
 bool NewtonOptions::validate(std::string* why) const {
+  // Checked on every solve: the stream is built only for a bad option.
+  const bool ok = max_iterations >= 1 && residual_tolerance > 0 && singular_rcond >= 0 && singular_rcond < 1 &&
+                  armijo > 0 && armijo < 0.5 && backtrack > 0 && backtrack < 1 && min_step_fraction > 0 &&
+                  min_step_fraction < 1 && max_step >= 0;
+  if (ok) return true;
   std::ostringstream os;
   if (max_iterations < 1) os << "max_iterations must be >= 1 (got " << max_iterations << ")";
   else if (!(residual_tolerance > 0)) os << "residual_tolerance must be > 0 (got " << residual_tolerance << ")";
@@ -14,11 +20,20 @@ bool NewtonOptions::validate(std::string* why) const {
   else if (!(armijo > 0 && armijo < 0.5)) os << "armijo must be in (0, 0.5) (got " << armijo << ")";
   else if (!(backtrack > 0 && backtrack < 1)) os << "backtrack must be in (0, 1) (got " << backtrack << ")";
   else if (!(min_step_fraction > 0 && min_step_fraction < 1)) os << "min_step_fraction must be in (0, 1) (got " << min_step_fraction << ")";
-  else if (!(max_step >= 0)) os << "max_step must be >= 0 (got " << max_step << ")";
-  if (os.str().empty()) return true;
+  else os << "max_step must be >= 0 (got " << max_step << ")";
   if (why) *why = os.str();
   return false;
 }
+
+namespace {
+// As an ostream's default (6 significant digits), without constructing a
+// stream (its locale set-up costs about as much as a Newton iteration).
+std::string six_digits(double v) {
+  char buf[32];
+  const auto end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 6).ptr;
+  return std::string(buf, end);
+}
+}  // namespace
 
 SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::VectorXd* x) {
   SolveGuard finish("newton");
@@ -31,9 +46,8 @@ SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::
   rep.residual_inf = r.lpNorm<Eigen::Infinity>();
   for (int it = 1;; ++it) {
     if (rep.residual_inf <= opt.residual_tolerance) {
-      std::ostringstream os;
-      os << "converged in " << rep.iterations << " iterations, |r|_inf = " << rep.residual_inf;
-      return finish(SolveStatus::kConverged, os.str());
+      return finish(SolveStatus::kConverged, "converged in " + std::to_string(rep.iterations) +
+                                                 " iterations, |r|_inf = " + six_digits(rep.residual_inf));
     }
     if (opt.deadline.passed()) {
       std::ostringstream os;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -16,11 +17,41 @@ namespace ppcm::drive_detail {
 
 namespace {
 
+// B with its least eigenvalue lifted to 1e-8 of its largest |eigenvalue|
+// (*largest, if asked): positive definite, and B itself where it is so by
+// that margin already.
+template <typename Matrix>
+Matrix lifted_to_positive_definite(const Matrix& B, double* largest = nullptr) {
+  const Eigen::VectorXd e = Eigen::SelfAdjointEigenSolver<Matrix>(B, Eigen::EigenvaluesOnly).eigenvalues();
+  const double top = std::max(e.cwiseAbs().maxCoeff(), 1e-300);
+  if (largest) *largest = top;
+  Matrix A = B;
+  A.diagonal().array() += std::max(0.0, 1e-8 * top - e.minCoeff());
+  return A;
+}
+
+// Input i in the input metric: q in characteristic lengths, psi in rad.
+double input_scale(const InverseEquilibrium& problem, int i) {
+  return i % 2 == 0 ? problem.manipulator()->characteristic_length : 1.0;
+}
+
+// Input i's distances to its lower and upper limits (input metric).
+std::pair<double, double> limit_distances(const InverseEquilibrium& problem, const Inputs& u, int i) {
+  const Range& range = i % 2 == 0 ? problem.model().prismatic_limits : problem.model().revolute_limits;
+  return {(u(i) - range.min) / input_scale(problem, i), (range.max - u(i)) / input_scale(problem, i)};
+}
+
+// Input i is at (within 1e-3 of) a limit and a change du takes it out
+// through that limit.
+bool leaves_through_limit(const InverseEquilibrium& problem, const Inputs& u, int i, double du) {
+  const auto [to_min, to_max] = limit_distances(problem, u, i);
+  return (to_min < 1e-3 && du < 0) || (to_max < 1e-3 && du > 0);
+}
+
 // The minimiser of 1/2 a^T A a + g^T a subject to rows a = target: the
 // least-norm a_p of the constraint plus the model's minimiser in their null
 // space (*free: its orthonormal basis, 3 x k), where A is lifted to
-// positive definite if it is not (its least eigenvalue there to 1e-8 of
-// the largest).
+// positive definite if it is not.
 Eigen::Vector3d constrained_step(const Eigen::Matrix3d& A, const Eigen::Vector3d& g, const Eigen::MatrixXd& rows,
                                  const Eigen::VectorXd& target, Eigen::MatrixXd* free) {
   const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(rows);
@@ -31,10 +62,7 @@ Eigen::Vector3d constrained_step(const Eigen::Matrix3d& A, const Eigen::Vector3d
     return a_p;
   }
   *free = lu.kernel().householderQr().householderQ() * Eigen::MatrixXd::Identity(3, 3 - lu.rank());
-  Eigen::MatrixXd reduced = free->transpose() * A * *free;
-  const Eigen::VectorXd e = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(reduced, Eigen::EigenvaluesOnly).eigenvalues();
-  const double largest = std::max(e.cwiseAbs().maxCoeff(), 1e-300);
-  reduced.diagonal().array() += std::max(0.0, 1e-8 * largest - e.minCoeff());
+  const Eigen::MatrixXd reduced = lifted_to_positive_definite(Eigen::MatrixXd(free->transpose() * A * *free));
   return a_p + *free * reduced.ldlt().solve(-free->transpose() * (g + A * a_p));
 }
 
@@ -60,8 +88,6 @@ struct LimitedStep {
 LimitedStep step_within_limits(const InverseEquilibrium& problem, const Eigen::Matrix3d& A, const Eigen::Vector3d& g,
                                const Eigen::Matrix<double, 6, 3>& M, const Inputs& u, double approach = 0.0,
                                const Inputs* curvature = nullptr) {
-  const Model& model = problem.model();
-  const double length = problem.manipulator()->characteristic_length;
   LimitedStep s;
   s.a = A.ldlt().solve(-g);
   s.free = Eigen::Matrix3d::Identity();
@@ -71,11 +97,9 @@ LimitedStep step_within_limits(const InverseEquilibrium& problem, const Eigen::M
     bool added = false;
     for (int i = 0; i < 6; ++i) {
       if (std::find(s.held.begin(), s.held.end(), i) != s.held.end()) continue;
-      const Range& range = i % 2 == 0 ? model.prismatic_limits : model.revolute_limits;
-      const double scale_i = i % 2 == 0 ? length : 1.0;
-      const double to_min = (u(i) - range.min) / scale_i, to_max = (range.max - u(i)) / scale_i;
       const double du = M.row(i).dot(s.a);
-      if ((to_min < 1e-3 && du < 0) || (to_max < 1e-3 && du > 0)) {
+      if (leaves_through_limit(problem, u, i, du)) {
+        const auto [to_min, to_max] = limit_distances(problem, u, i);
         s.held.push_back(i);
         s.side.push_back(du > 0 ? 1.0 : -1.0);
         to_limit.push_back(du > 0 ? to_max : -to_min);
@@ -224,16 +248,8 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
       for (int i = 0; i < 6; ++i) H_u[i].col(j) = (Mj.row(i) - M.row(i)).transpose() / h;
     }
     H = (0.5 * (H + H.transpose())).eval();
-    const auto lifted = [](const Eigen::Matrix3d& B, double* scale_out) {
-      // B made positive definite: its least eigenvalue lifted to 1e-8 of the largest.
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(B);
-      *scale_out = std::max(e.eigenvalues().cwiseAbs().maxCoeff(), 1e-300);
-      Eigen::Matrix3d A = B;
-      A.diagonal().array() += std::max(0.0, 1e-8 * *scale_out - e.eigenvalues().minCoeff());
-      return A;
-    };
     double h_scale;
-    const Eigen::Matrix3d A_H = lifted(H, &h_scale);
+    const Eigen::Matrix3d A_H = lifted_to_positive_definite(H, &h_scale);
     const LimitedStep held = step_within_limits(problem, A_H, g, M, u);
     // Where inputs are held at a limit, the Hessian of the Lagrangian
     // f + sum lambda_k side_k u_k (its multipliers from g + sum lambda_k
@@ -275,13 +291,8 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
         escape = (N * free_eig.eigenvectors().col(0)).normalized();
         if (escape.dot(g) > 0) escape = -escape;
         // Not out through a limit that an input is at (within 1e-3).
-        for (int i = 0; i < 6; ++i) {
-          const Range& range = i % 2 == 0 ? problem.model().prismatic_limits : problem.model().revolute_limits;
-          const double scale_i = i % 2 == 0 ? problem.manipulator()->characteristic_length : 1.0;
-          const double du = M.row(i).dot(escape);
-          if (((u(i) - range.min) / scale_i < 1e-3 && du < 0) || ((range.max - u(i)) / scale_i < 1e-3 && du > 0))
-            escape.setZero();
-        }
+        for (int i = 0; i < 6; ++i)
+          if (leaves_through_limit(problem, u, i, M.row(i).dot(escape))) escape.setZero();
       }
     }
     // Every held input with a multiplier that counts (kept): one near 0
@@ -307,7 +318,6 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
       hold.push_back(held.held[q]);
       hold_to.push_back(held.to_limit[q]);
     }
-    const double length = problem.manipulator()->characteristic_length;
     for (int k = 0; k < 12 && !accepted; ++k) {
       const int n_held = int(hold.size());
       Eigen::MatrixXd rows(n_held, 3), free;
@@ -339,7 +349,7 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
            ++c) {
         for (int q = 0; q < n_held; ++q) {
           const int i = hold[q];
-          const double moved = (walker.point().inputs(i) - u(i)) / (i % 2 == 0 ? length : 1.0);
+          const double moved = (walker.point().inputs(i) - u(i)) / input_scale(problem, i);
           target(q) -= moved - approach * hold_to[q];
         }
         a = step();
@@ -363,8 +373,9 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
           const Range& range = i % 2 == 0 ? problem.model().prismatic_limits : problem.model().revolute_limits;
           const bool above = ut(i) > range.max, below = ut(i) < range.min;
           if ((above || below) && std::find(hold.begin(), hold.end(), i) == hold.end()) {
+            const auto [to_min, to_max] = limit_distances(problem, u, i);
             hold.push_back(i);
-            hold_to.push_back(((above ? range.max : range.min) - u(i)) / (i % 2 == 0 ? length : 1.0));
+            hold_to.push_back(above ? to_max : -to_min);
           }
         }
       }

@@ -273,8 +273,12 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
   out.has_point = y.allFinite();
   out.y = y;
   out.inputs = y.head<6>();
-  if (out.has_point) objective.evaluate(problem, y, &out.objective_value, nullptr);
-  if (!rep.converged()) return finish(rep.status, solver + ": " + rep.message);
+  double value = 0.0;
+  const bool evaluated = out.has_point && objective.evaluate(problem, y, &value, nullptr);
+  if (evaluated) out.objective_value = value;
+  if (!rep.converged())
+    return finish(rep.status, solver + ": " + rep.message +
+                                  (out.has_point && !evaluated ? "; no objective value at the point returned" : ""));
 
   // 4. Checks: limits, round trip, stability, and the request itself.
   std::string why;
@@ -292,7 +296,9 @@ InverseResult solve_inverse(const Model& model, const Pose& pose, const Wrench& 
     os << "the equilibrium at the inputs found is unstable (margin " << out.equilibrium.analysis.stability_margin << ")";
     return finish(SolveStatus::kUnstable, os.str());
   }
-  if (std::string why; !objective.met(out.objective_value, &why)) return finish(SolveStatus::kInfeasible, why);
+  if (!out.objective_value)
+    return finish(SolveStatus::kNumericalFailure, "the objective cannot be evaluated at the stable equilibrium found");
+  if (std::string why; !objective.met(*out.objective_value, &why)) return finish(SolveStatus::kInfeasible, why);
   std::ostringstream os;
   os << solver << ": " << rep.message << "; round trip to " << out.pose_error.lpNorm<Eigen::Infinity>();
   return finish(SolveStatus::kConverged, os.str());

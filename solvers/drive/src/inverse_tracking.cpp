@@ -1,6 +1,7 @@
 #include "ppcm/solvers/inverse_tracking.hpp"
 
 #include <chrono>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -19,7 +20,7 @@ TrackedPose from_cold(const InverseResult& r) {
   TrackedPose t;
   t.report = r.report;
   t.inputs = r.inputs;
-  t.objective_value = r.objective_value;
+  t.objective_value = r.objective_value.value_or(std::numeric_limits<double>::quiet_NaN());
   t.pose_error = r.pose_error;
   if (r.has_point && r.equilibrium.report.converged()) t.y = r.y;  // a start for the next pose
   return t;

@@ -47,6 +47,7 @@ namespace ppcm {
 
 struct EquilibriumAnalysis {
   Eigen::Matrix3d compliance = Eigen::Matrix3d::Zero();  // d(x, y, phi) / d(fx, fy, mz)
+  bool has_compliance = false;  // false: the reduced stiffness is singular and `compliance` is zero
   std::optional<Eigen::Matrix3d> stiffness;               // when C is regular
   bool stable = false;
   // Smallest eigenvalue among the limbs' tip-held reduced Hessians and the

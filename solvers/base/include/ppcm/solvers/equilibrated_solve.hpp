@@ -67,6 +67,42 @@ class SmallLu {
   std::array<int, N> perm_{};
 };
 
+// Row and column equilibration: diag(row) A diag(col) with unit largest
+// entries. A zero row or column (e.g. no load, no coupling) keeps the scale 1.
+template <typename Matrix>
+struct Equilibration {
+  using Vector = Eigen::Matrix<double, Matrix::RowsAtCompileTime, 1>;
+  Vector row, col;
+  // Sets the scales and writes the scaled matrix (into its own storage).
+  void apply(const Matrix& A, Matrix* scaled) {
+    const auto inv = [](double v) { return v > 0 ? 1.0 / v : 1.0; };
+    row = A.cwiseAbs().rowwise().maxCoeff().unaryExpr(inv);
+    *scaled = row.asDiagonal() * A;
+    col = scaled->cwiseAbs().colwise().maxCoeff().transpose().unaryExpr(inv);
+    *scaled = *scaled * col.asDiagonal();
+  }
+};
+
+// A x = b for a small fixed-size A, equilibrated and factored once, then
+// solved for several right-hand sides. `compute` returns the equilibrated
+// pivot ratio (0: exactly singular); what it must exceed is the caller's.
+template <int N>
+class SmallEquilibratedLu {
+ public:
+  using Vector = Eigen::Matrix<double, N, 1>;
+  double compute(const Eigen::Matrix<double, N, N>& A) {
+    Eigen::Matrix<double, N, N> scaled;
+    eq_.apply(A, &scaled);
+    lu_.compute(scaled);
+    return lu_.pivot_ratio();
+  }
+  Vector solve(const Vector& b) const { return eq_.col.cwiseProduct(lu_.solve(eq_.row.cwiseProduct(b))); }
+
+ private:
+  Equilibration<Eigen::Matrix<double, N, N>> eq_;
+  SmallLu<N> lu_;
+};
+
 template <typename Matrix>
 class EquilibratedSolve {
  public:
@@ -74,16 +110,12 @@ class EquilibratedSolve {
 
   // Solves A x = b; fills info (minimum_norm, predicted merit 1/2 |A x - b|^2).
   void solve(const Matrix& A, const Vector& b, double singular_rcond, Vector* x, NewtonStep* info) {
-    // A zero row or column (e.g. no load, no coupling) keeps the scale 1.
-    row_ = A.cwiseAbs().rowwise().maxCoeff().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
-    scaled_ = row_.asDiagonal() * A;
-    col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
-    scaled_ = scaled_ * col_.asDiagonal();
-    rhs_ = row_.cwiseProduct(b);
+    eq_.apply(A, &scaled_);
+    rhs_ = eq_.row.cwiseProduct(b);
     if constexpr (kFixed) {
       small_.compute(scaled_);
       if (small_.pivot_ratio() > kClearlyRegular) {
-        *x = col_.cwiseProduct(small_.solve(rhs_));
+        *x = eq_.col.cwiseProduct(small_.solve(rhs_));
         info->minimum_norm = false;
         info->predicted_merit = 0.0;
         return;
@@ -91,14 +123,14 @@ class EquilibratedSolve {
     }
     lu_.compute(scaled_);
     if (lu_.rcond() > singular_rcond) {
-      *x = col_.cwiseProduct(lu_.solve(rhs_));
+      *x = eq_.col.cwiseProduct(lu_.solve(rhs_));
       info->minimum_norm = false;
       info->predicted_merit = 0.0;
       return;
     }
     cod_.setThreshold(singular_rcond);
     cod_.compute(scaled_);
-    *x = col_.cwiseProduct(cod_.solve(rhs_));
+    *x = eq_.col.cwiseProduct(cod_.solve(rhs_));
     info->minimum_norm = true;
     info->predicted_merit = 0.5 * (A * *x - b).squaredNorm();
   }
@@ -118,7 +150,8 @@ class EquilibratedSolve {
   struct NoSmallLu {};
   std::conditional_t<kFixed, SmallLu<(kFixed ? Matrix::RowsAtCompileTime : 1)>, NoSmallLu> small_;
 
-  Vector row_, col_, rhs_;
+  Equilibration<Matrix> eq_;
+  Vector rhs_;
   Matrix scaled_;
   Eigen::PartialPivLU<Matrix> lu_;
   Eigen::CompleteOrthogonalDecomposition<Matrix> cod_;

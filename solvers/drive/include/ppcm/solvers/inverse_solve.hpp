@@ -44,7 +44,9 @@ struct InverseResult {
   bool has_point = false;          // a best point exists (also when the request is not met)
   Inputs inputs = Inputs::Zero();
   Eigen::VectorXd y;               // inverse unknowns at the point
-  double objective_value = 0.0;
+  // The objective at the point; none without a point, or where it cannot be
+  // evaluated there (e.g. a compliance that is not positive definite).
+  std::optional<double> objective_value;
   ForwardResult equilibrium;       // the forward solve at `inputs` (round trip)
   Pose pose_error = Pose::Zero();  // achieved minus asked
   int tracking_steps = 0;

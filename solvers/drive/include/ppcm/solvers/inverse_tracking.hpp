@@ -26,7 +26,7 @@ namespace ppcm {
 struct TrackedPose {
   SolveReport report;  // converged when the point is stable, round-trips and meets the request
   Inputs inputs = Inputs::Zero();
-  double objective_value = 0.0;
+  double objective_value = 0.0;  // NaN where the cold solve could not evaluate it
   bool warm = false;      // refined from the previous answer (false: solve_inverse)
   bool polished = false;  // and then polished by the local backend
   Pose pose_error = Pose::Zero();
