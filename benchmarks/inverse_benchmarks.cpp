@@ -11,6 +11,7 @@
 //                              equilibrium, whose K is the stiffness target.
 // Counters: converged (0/1), iterations, objective value.
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -97,7 +98,8 @@ void cold(benchmark::State& state, const std::string& objective_name, const std:
   }
   state.counters["converged"] = r.report.converged() ? 1 : 0;
   state.counters["iterations"] = r.report.iterations;
-  state.counters["objective"] = r.objective_value.value_or(-1.0);  // -1: none (see "converged")
+  // NaN where there is none (see "converged"): min-energy can be negative.
+  state.counters["objective"] = r.objective_value.value_or(std::numeric_limits<double>::quiet_NaN());
 }
 
 int register_all() {

@@ -41,8 +41,9 @@ void expect_same(const ForwardEquilibrium& fwd, const Eigen::VectorXd& state, bo
   EXPECT_NEAR(s.stability_margin, d.stability_margin, 1e-12 * scale + 1e-8 * std::abs(d.stability_margin));
   EXPECT_LE((s.compliance - d.compliance).norm(), tol * d.compliance.norm());
   EXPECT_EQ(s.has_compliance, d.has_compliance);
-  // Where K is regular the compliance is computed, its inverse.
-  if (s.stiffness) EXPECT_TRUE(s.has_compliance);
+  // Where both are defined, C is K's inverse (1e-8: the tolerance above).
+  if (s.stiffness && s.has_compliance)
+    EXPECT_LE((*s.stiffness * s.compliance - Eigen::Matrix3d::Identity()).norm(), 1e-8);
   ASSERT_EQ(s.stiffness.has_value(), d.stiffness.has_value());
   if (s.stiffness) EXPECT_LE((*s.stiffness - *d.stiffness).norm(), tol * d.stiffness->norm());
   *structured += s.structured;

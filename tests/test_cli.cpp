@@ -196,7 +196,10 @@ TEST(Cli, InverseShowsNoObjectiveValueWhereItCannotBeEvaluated) {
   EXPECT_EQ(r.code, 1) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "numerical_failure");
+  // The backend's own failure, and solve_inverse's word on the point returned.
   EXPECT_NE(j["message"].template get<std::string>().find("cannot be evaluated"), std::string::npos) << j["message"];
+  EXPECT_NE(j["message"].template get<std::string>().find("no objective value at the point returned"), std::string::npos)
+      << j["message"];
   EXPECT_EQ(j["inputs"].size(), 6u);
   EXPECT_TRUE(j["objective"]["value"].is_null()) << j["objective"];
   // The text form says so instead of printing a number.

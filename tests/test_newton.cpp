@@ -5,6 +5,7 @@
 
 #include <Eigen/LU>
 #include <Eigen/QR>
+#include <Eigen/SVD>
 #include <gtest/gtest.h>
 
 #include "arrowhead_solve.hpp"  // solvers/newton: the structured step's block elimination
@@ -199,10 +200,14 @@ TEST(ArrowheadSolve, AgreesWithLuWithinItsBackwardError) {
       ArrowheadSolve::Vector x;
       ASSERT_TRUE(solve.solve(A, b, &x)) << ratio << " " << seed;
       EXPECT_LE(ArrowheadSolve::componentwise_backward_error(A, b, x), ArrowheadSolve::kBackwardError);
-      // Forward error <= condition number x backward error: cond(A) is at
-      // most 1e4 for these seeds, so 1e-8 bounds it (measured <= 3e-14).
+      // Forward error <= cond(A) x backward error (normwise, up to a factor
+      // of the size): 12 cond(A) 1e-12 bounds it; the reference's own error
+      // is ~eps cond(A). Measured <= 3e-14 relative, cond(A) <= 5e3.
+      const Eigen::JacobiSVD<ArrowheadSolve::Matrix> svd(A);
+      const double cond = svd.singularValues()(0) / svd.singularValues()(11);
       const ArrowheadSolve::Vector reference = A.fullPivLu().solve(b);
-      EXPECT_LT((x - reference).norm(), 1e-8 * reference.norm()) << ratio << " " << seed;
+      EXPECT_LT((x - reference).norm(), 12 * cond * ArrowheadSolve::kBackwardError * reference.norm())
+          << ratio << " " << seed << " cond " << cond;
     }
 }
 
@@ -213,6 +218,26 @@ TEST(ArrowheadSolve, RefusesASingularLimbBlock) {
   ArrowheadSolve solve;
   ArrowheadSolve::Vector x;
   EXPECT_FALSE(solve.solve(A, b, &x));
+}
+
+TEST(ArrowheadSolve, RefusesASingularSchurComplement) {
+  // Bent strips (regular D_j) and A singular: E chosen so that
+  // S = E + sum_j D_j^-1 P_j has rank 2. S then carries the D_j's rounding
+  // (~1e-11), which a small backward error would not reveal: the solve
+  // must leave A to the 12 x 12 LU and its minimum-norm step.
+  for (unsigned seed : {7u, 8u}) {
+    ArrowheadSolve::Matrix A = arrowhead_system(seed, 1e-5);
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < 3; ++j)
+      sum += A.block<3, 3>(3 * j, 3 * j).fullPivLu().solve(A.block<3, 3>(3 * j, 9));
+    Eigen::Matrix3d singular = Eigen::Matrix3d::Random();
+    singular.col(2) = singular.col(0) + singular.col(1);
+    A.block<3, 3>(9, 9) = singular - sum;
+    const ArrowheadSolve::Vector b = ArrowheadSolve::Vector::Random();
+    ArrowheadSolve solve;
+    ArrowheadSolve::Vector x;
+    EXPECT_FALSE(solve.solve(A, b, &x)) << seed << ": |x| = " << x.norm();
+  }
 }
 
 TEST(ArrowheadSolve, BackwardErrorIsTheComponentwiseOne) {

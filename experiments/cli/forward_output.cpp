@@ -109,7 +109,8 @@ std::string forward_text(const ojson& j) {
     if (j["stiffness"].is_null()) os << "            undefined: C is singular (a direction the strips hold rigidly)\n";
     else os << matrix_text(j["stiffness"], "          ");
     os << "compliance  C = K^-1\n";
-    if (j["compliance"].is_null()) os << "            undefined: K is singular (a direction the platform moves in freely)\n";
+    if (j["compliance"].is_null())
+      os << "            undefined: K is singular, or a strip with its tip held is neutrally stable\n";
     else os << matrix_text(j["compliance"], "          ");
     os << "tip wrench  (fx N, fy N, mz N m about the tip) on each strip\n";
     for (size_t k = 0; k < j["tip_wrenches"].size(); ++k) {

@@ -88,6 +88,8 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
     S -= V.transpose() * ev.cwiseInverse().asDiagonal() * V;
   }
   S = 0.5 * (S + S.transpose());
+  // No admissible platform motion (dw = 0): the strips hold it rigidly, C = 0.
+  out.has_compliance = dw == 0;
   if (dw > 0) {
     Eigen::SelfAdjointEigenSolver<MatrixXd> eig(S);
     margin = std::min(margin, eig.eigenvalues().minCoeff());

@@ -20,11 +20,14 @@
 // i.e. it solves a system within 1e-12 of A and b in every entry: as good
 // as the 12 x 12 LU's for a Newton step. Over the forward benchmarks'
 // solves (n = 5..640, warm and from home) the first answer already met it
-// (at most 9e-13, typically 1e-15). Where a block is singular (straight
-// inextensible strips: D_j along the strip) or the refinement does not
-// reach it, `solve` returns false and the caller takes the 12 x 12 solve.
+// (at most 9e-13, typically 1e-15). Where a limb block is singular
+// (straight inextensible strips: D_j along the strip), the Schur complement
+// is not clearly regular (near a fold or a branch point: A itself nearly
+// singular), or the refinement does not reach the bound, `solve` returns
+// false and the caller takes the 12 x 12 solve.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -40,8 +43,16 @@ class ArrowheadSolve {
   using Matrix = Eigen::Matrix<double, 12, 12>;
   using Vector = Eigen::Matrix<double, 12, 1>;
   static constexpr double kBackwardError = 1e-12;
-  // Below this equilibrated pivot ratio a block is taken as singular.
+  // Below this equilibrated pivot ratio a limb block is taken as singular.
   static constexpr double kSingularBlock = 1e-12;
+  // The Schur complement S decides whether A is regular (A is singular
+  // exactly where S is, the D_j being regular), but S carries the D_j's
+  // rounding (eps cond(D_j), ~1e-11 relative): a singular S comes out with
+  // a pivot ratio of that size, and a small backward error does not show
+  // it. So S must be clearly regular, as EquilibratedSolve asks of its
+  // shortcut; elsewhere the 12 x 12 solve and its rcond estimate decide
+  // (and take the minimum-norm step where A is singular).
+  static constexpr double kRegularSchur = kClearlyRegularPivotRatio;
 
   // x = A^-1 b; false where the block elimination is not accurate (then x
   // holds no answer). A's blocks off the arrowhead are not read (they are
@@ -87,7 +98,7 @@ class ArrowheadSolve {
       for (int c = 0; c < 3; ++c) DinvP_[j].col(c) = D_[j].solve(A.block<3, 1>(3 * j, 9 + c));
       S.noalias() -= A.block<3, 3>(9, 3 * j) * DinvP_[j];
     }
-    return S_.compute(S) > kSingularBlock;
+    return S_.compute(S) > kRegularSchur;
   }
   // A^-1 b by the factors.
   Vector apply(const Matrix& A, const Vector& b) const {

@@ -47,7 +47,9 @@ namespace ppcm {
 
 struct EquilibriumAnalysis {
   Eigen::Matrix3d compliance = Eigen::Matrix3d::Zero();  // d(x, y, phi) / d(fx, fy, mz)
-  bool has_compliance = false;  // false: the reduced stiffness is singular and `compliance` is zero
+  // False where C is not defined (`compliance` is then zero): the reduced
+  // stiffness is singular, or a limb with its tip held is neutrally stable.
+  bool has_compliance = false;
   std::optional<Eigen::Matrix3d> stiffness;               // when C is regular
   bool stable = false;
   // Smallest eigenvalue among the limbs' tip-held reduced Hessians and the

@@ -67,6 +67,17 @@ class SmallLu {
   std::array<int, N> perm_{};
 };
 
+// The rcond estimate costs several triangular solves, as much as the LU
+// of a 12 x 12. For the small fixed-size systems of the structured
+// solvers it is skipped where U's pivots already show the (equilibrated)
+// matrix far from singular: a pivot ratio above 1e-3, nine orders above
+// the singular_rcond of 1e-12 that decides. (The ratio is no rigorous
+// bound on the condition number: contrived, Kahan-like triangular factors
+// can hide more. The row- and column-equilibrated Newton systems of 12
+// and 27 unknowns here are not of that kind.) Below it, and for dense
+// systems always, Eigen's LU and its estimate decide.
+inline constexpr double kClearlyRegularPivotRatio = 1e-3;
+
 // Row and column equilibration: diag(row) A diag(col) with unit largest
 // entries. A zero row or column (e.g. no load, no coupling) keeps the scale 1.
 template <typename Matrix>
@@ -137,16 +148,7 @@ class EquilibratedSolve {
 
  private:
   static constexpr bool kFixed = Matrix::RowsAtCompileTime != Eigen::Dynamic;
-  // The rcond estimate costs several triangular solves, as much as the LU
-  // of a 12 x 12. For the small fixed-size systems of the structured
-  // solvers it is skipped where U's pivots already show the (equilibrated)
-  // matrix far from singular: a pivot ratio above 1e-3, nine orders above
-  // the singular_rcond of 1e-12 that decides. (The ratio is no rigorous
-  // bound on the condition number: contrived, Kahan-like triangular factors
-  // can hide more. The row- and column-equilibrated Newton systems of 12
-  // and 27 unknowns here are not of that kind.) Below it, and for dense
-  // systems always, Eigen's LU and its estimate decide.
-  static constexpr double kClearlyRegular = 1e-3;
+  static constexpr double kClearlyRegular = kClearlyRegularPivotRatio;
   struct NoSmallLu {};
   std::conditional_t<kFixed, SmallLu<(kFixed ? Matrix::RowsAtCompileTime : 1)>, NoSmallLu> small_;
 
