@@ -27,7 +27,8 @@ bool NewtonOptions::validate(std::string* why) const {
 
 namespace {
 // As an ostream's default (6 significant digits), without constructing a
-// stream (its locale set-up costs about as much as a Newton iteration).
+// stream: its construction (the locale) and formatting took about 4 % of
+// a warm solve at n = 20.
 std::string six_digits(double v) {
   char buf[32];
   const auto end = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 6).ptr;
