@@ -1,8 +1,8 @@
 // First solve against steady state: what a fresh process pays before and
 // during its first solve (allocations, first touches, the model's set-up)
 // against the same solve repeated in the same process. Prints one JSON
-// object; benchmarks/first_solve.sh compares it with the solve_time_s that
-// fresh `ppcm forward` processes report.
+// object, to compare with the solve_time_s that fresh `ppcm forward`
+// processes report (with and without `--cold`, README "First solve").
 //   ppcm_first_solve [--segments N] [--repeats R] [--prime M]
 // --prime M first solves once at M segments (untimed): what remains of the
 // first solve's extra time is then due to the model of N segments, not to
@@ -71,16 +71,22 @@ int main(int argc, char** argv) {
   ForwardSolveOptions from_guess;
   from_guess.guess_state = first.state;
   const ForwardResult first_guess = solve_forward(model, u, load, from_guess);
-  std::vector<double> continuation, guess;
+  ForwardSolveOptions from_pose;  // as `ppcm forward --guess-pose` (its CLI test's pose)
+  from_pose.guess_pose = Pose(0, 0.248, 0.02);
+  const ForwardResult first_pose = solve_forward(model, u, load, from_pose);
+  std::vector<double> continuation, guess, pose;
   for (int i = 0; i < repeats; ++i) {
     continuation.push_back(solve_forward(model, u, load, {}).report.time_s);
     guess.push_back(solve_forward(model, u, load, from_guess).report.time_s);
+    pose.push_back(solve_forward(model, u, load, from_pose).report.time_s);
   }
   std::printf("{\"segments\": %d, \"repeats\": %d,\n"
               " \"continuation\": {\"first_s\": %.9g, \"steady_s\": %.9g, \"iterations\": %d,\n"
               "   \"first_page_faults\": %ld},\n"
-              " \"guess_state\": {\"first_s\": %.9g, \"steady_s\": %.9g, \"iterations\": %d}}\n",
+              " \"guess_state\": {\"first_s\": %.9g, \"steady_s\": %.9g, \"iterations\": %d},\n"
+              " \"guess_pose\": {\"second_s\": %.9g, \"steady_s\": %.9g, \"iterations\": %d}}\n",
               segments, repeats, first.report.time_s, median(continuation), first.report.iterations, first_faults,
-              first_guess.report.time_s, median(guess), first_guess.report.iterations);
+              first_guess.report.time_s, median(guess), first_guess.report.iterations, first_pose.report.time_s,
+              median(pose), first_pose.report.iterations);
   return 0;
 }

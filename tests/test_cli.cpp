@@ -263,6 +263,26 @@ TEST(Cli, GuessFileRestartsFromTheModeWritten) {
   }
 }
 
+// The untimed warm-up on a 4-segment copy of the model (docs/cli.md,
+// solve_time_s) must leave nothing behind that changes the timed solve: its
+// workspaces are sized for 4 segments, the answer's for 20 (or 7, for a
+// size below the default). Every key but the time is the same, to the bit.
+TEST(Cli, TheWarmUpLeavesTheAnswerAsTheColdSolveGivesIt) {
+  const std::string mode_file = write_file("warm_up_mode.json", run("forward --json " + kBent).out);
+  for (const std::string& args :
+       {kBent, kBent + " --segments 7", kBent + " --guess-pose 0,0.248,0.02", kBent + " --guess " + mode_file,
+        kMirror + " --bending -1,1,1", kBent + " --solver ceres"}) {
+    const Outcome warm = run("forward --json " + args), cold = run("forward --json --cold " + args);
+    ASSERT_EQ(warm.code, 0) << args << "\n" << warm.err;
+    ASSERT_EQ(cold.code, 0) << args << "\n" << cold.err;
+    auto w = nlohmann::json::parse(warm.out), c = nlohmann::json::parse(cold.out);
+    EXPECT_GT(w["solve_time_s"].get<double>(), 0.0);
+    w.erase("solve_time_s");
+    c.erase("solve_time_s");
+    EXPECT_EQ(w, c) << args;
+  }
+}
+
 TEST(Cli, BendingAndGuessPoseChooseTheMirrorImage) {
   for (const char* bending : {"-1,-1,1", "-1,1,1"}) {
     const Outcome r = run("forward " + kMirror + " --bending " + bending + " --json");

@@ -15,6 +15,7 @@
 
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/problems/inverse_program.hpp"
 #include "ppcm/solvers/inverse_solve.hpp"
 #include "ppcm/solvers/registry.hpp"
 
@@ -143,6 +144,42 @@ INSTANTIATE_TEST_SUITE_P(AllInverseBackends, InverseBackendSolves,
                          ::testing::Combine(::testing::ValuesIn(inverse_backend_names()),
                                             ::testing::ValuesIn(objective_names())),
                          param_name);
+
+
+// An optimum on two limits: `nearest` to inputs with q1 near its lower
+// limit, at a low pose, holds q1 at its lower and q3 at its upper limit (the
+// unconstrained optimum has q1 = -0.22 m). ipopt ends such an optimum just
+// inside the limits (about 6e-11 m here), where a verdict that counted a
+// limit active only to round-off called it not stationary (no_progress).
+// Within kActiveLimitDistance it is a minimum, and it is the one SLSQP,
+// which ends on the limits, finds.
+TEST(InverseVerdict, AnOptimumEndedJustInsideTwoLimitsIsAMinimum) {
+  for (const char* backend : {"ipopt", "nlopt"}) {
+    if (!has_inverse_backend(backend)) GTEST_SKIP() << "needs " << backend;
+  }
+  const Model model = default_model();
+  Inputs reference;
+  reference << -0.19, 0, 0, 0, 0.05, 0;
+  const auto objective = make_objective("nearest", model, {reference, {}, 0.01, {}});
+  std::vector<Inputs> found;
+  for (const char* backend : {"ipopt", "nlopt"}) {
+    InverseSolveOptions o;
+    o.solver = backend;
+    o.start_inputs = reference;
+    o.search = InverseSearch::kLocal;
+    const InverseResult r = solve_inverse(model, Pose(0, 0.15, 0), Wrench::Zero(), *objective, o);
+    ASSERT_TRUE(r.report.converged()) << backend << ": " << r.report.message;
+    if (std::string(backend) == "ipopt")
+      EXPECT_NE(r.report.message.find("2 input(s) at a limit"), std::string::npos) << r.report.message;
+    // On the limits to the active distance in z (q scaled by l = 0.25 m).
+    EXPECT_NEAR(r.inputs(0), model.prismatic_limits.min, kActiveLimitDistance * 0.25) << backend;
+    EXPECT_NEAR(r.inputs(4), model.prismatic_limits.max, kActiveLimitDistance * 0.25) << backend;
+    found.push_back(r.inputs);
+  }
+  // SLSQP's and ipopt's optima agree to their stationarity tolerances.
+  EXPECT_LT((found[0] - found[1]).lpNorm<Eigen::Infinity>(), 1e-6) << found[0].transpose() << "\n"
+                                                                     << found[1].transpose();
+}
 
 }  // namespace
 }  // namespace ppcm

@@ -217,17 +217,72 @@ TEST(GlobalSearch, ChartNewtonEndsWhereIpoptDoesForMaxStiffness) {
     }
     Eigen::VectorXd y = g.y;
     const SolveReport polish = ipopt->solve(problem, *objective, &y);
-    // On a limit ipopt ends ~1e-8 inside it, where ppcm's verdict (a limit
-    // active within 1e-12) does not count it active: there only its point
-    // is compared.
-    if (c.on_limit < 0) {
-      EXPECT_TRUE(polish.converged()) << polish.message;
-    }
+    EXPECT_TRUE(polish.converged()) << polish.message;
     double f;
     ASSERT_TRUE(objective->evaluate(problem, y, &f, nullptr));
-    EXPECT_NEAR(f, g.value, 1e-9 * g.value);
+    // Off the limits both are the optimum to round-off of their tests. On
+    // a limit ipopt ends up to 1e-8 inside it (in the scaled inputs; the
+    // verdict counts the limit active), where the objective is worse by
+    // about that much relative (measured 4e-9): 1e-7 there.
+    EXPECT_NEAR(f, g.value, (c.on_limit < 0 ? 1e-9 : 1e-7) * g.value);
     EXPECT_LE((y - g.y).head<6>().lpNorm<Eigen::Infinity>(), 1e-6);
   }
+}
+
+// At n = 100 the Newton in the chart ends max-stiffness along y at (0, 0.2,
+// 0) at a minimum whose value is 7e-12 relative above that of the best
+// refined point (the same optimum, evaluated twice). Its verdict must stand
+// (no polish): with a strict f <= best it was dropped, and the ipopt polish
+// followed. The polish from there confirms the value. ~1 s.
+TEST(GlobalSearch, TheNewtonsMinimumStandsAgainstTheNoiseOfTheBestValue) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the independent polish (PPCM_WITH_IPOPT=OFF)";
+  Model model = default_model();
+  model.discretization.segments = 100;
+  const InverseEquilibrium problem(make_manipulator(model), Pose(0.0, 0.2, 0.0), Wrench::Zero());
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitY(), characteristic_length(model));
+  const auto ipopt = make_inverse_backend("ipopt");
+  const GlobalSearchResult g = search_globally(problem, *objective, ipopt.get(), GlobalSearchOptions{});
+  ASSERT_TRUE(g.found);
+  EXPECT_TRUE(g.coarse_sampling);
+  EXPECT_TRUE(g.stationary);
+  EXPECT_FALSE(g.polished);
+  EXPECT_TRUE(g.analysis.stable);
+  Eigen::VectorXd y = g.y;
+  const SolveReport polish = ipopt->solve(problem, *objective, &y);
+  ASSERT_TRUE(polish.converged()) << polish.message;
+  double f;
+  ASSERT_TRUE(objective->evaluate(problem, y, &f, nullptr));
+  EXPECT_NEAR(f, g.value, 1e-9 * g.value);  // both at the optimum, to their tests' round-off
+}
+
+// A coarse candidate's wrenches are lifted onto the fine model's rails by a
+// homotopy (global_search.cpp, lift_onto_rails). One projection of the
+// whole offset moved the best candidate of max-stiffness along y at (0,
+// 0.2, 0) to another sheet at n = 500 (psi1 from -0.50 to 1.98 rad), and
+// the search then ended far from the optimum that n = 100 finds, and
+// polished for over 30 s. Now n = 500 finds that optimum, a minimum by the
+// chart's Newton: the same inputs to 1e-3 (the two discretisations' own
+// difference is ~2e-5 here) and the same value to 1 %. ~1.5 s (minutes
+// where the lift fails).
+TEST(GlobalSearch, TheLiftedCandidatesStayOnTheirSheet) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the polish (PPCM_WITH_IPOPT=OFF)";
+  const auto ipopt = make_inverse_backend("ipopt");
+  const auto objective = make_max_stiffness_objective(Eigen::Vector3d::UnitY(), characteristic_length(default_model()));
+  std::vector<GlobalSearchResult> found;
+  for (const int segments : {100, 500}) {
+    Model model = default_model();
+    model.discretization.segments = segments;
+    const InverseEquilibrium problem(make_manipulator(model), Pose(0.0, 0.2, 0.0), Wrench::Zero());
+    found.push_back(search_globally(problem, *objective, ipopt.get(), GlobalSearchOptions{}));
+    const GlobalSearchResult& g = found.back();
+    ASSERT_TRUE(g.found && !g.time_limit_reached) << segments;
+    EXPECT_TRUE(g.coarse_sampling);
+    EXPECT_TRUE(g.stationary) << segments;
+    EXPECT_FALSE(g.polished) << segments;
+  }
+  EXPECT_LT((found[0].y - found[1].y).head<6>().lpNorm<Eigen::Infinity>(), 1e-3)
+      << found[0].y.head<6>().transpose() << "\n" << found[1].y.head<6>().transpose();
+  EXPECT_NEAR(found[1].value, found[0].value, 0.01 * found[0].value);
 }
 
 // On a coarse sampling (n = 200 searched on n = 40) the candidates are

@@ -47,6 +47,7 @@ struct ForwardArgs {
   std::optional<std::string> load;
   StartArgs start;
   std::optional<std::string> time_limit;
+  bool cold = false;       // no untimed warm-up before the timed solve
   ForwardSolveHook solve;  // empty: the start options' solve
 };
 

@@ -23,6 +23,7 @@ namespace {
 // loses rank: a self-stress of the parallel strips), or 1e-8 with axial
 // joints (the strips stretch, M is regular and C smooth there).
 constexpr double kMinReciprocalCondition = 1e-12;
+constexpr int kLargestDenseFallback = 300;  // joints per strip: a dense LU of ~900 unknowns, ~0.1 s
 
 // Symmetric Ruiz equilibration: D with every row of D M D of largest entry
 // near 1, so that rcond measures M and not the units of its rows (N m/rad,
@@ -226,7 +227,13 @@ bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Analy
   }
   const bool fast = method == AnalysisMethod::kAutomatic && np > 3 && solve_kkt_structured(energy, x, lambda, ws);
   if (structured) *structured = fast;
-  return fast || solve_kkt_dense(energy, x, lambda, ws);
+  if (fast) return true;
+  // Automatic: the dense fallback only up to kLargestDenseFallback joints
+  // per strip. Beyond, where the elimination refuses (a nearly straight
+  // strip), a dense LU costs seconds per call (3000 unknowns at n = 1000)
+  // and its rcond mostly falls below the threshold anyway.
+  if (method == AnalysisMethod::kAutomatic && np > kLargestDenseFallback) return false;
+  return solve_kkt_dense(energy, x, lambda, ws);
 }
 
 }  // namespace

@@ -210,6 +210,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
   problem.evaluate_constraints(x, nullptr, d);
 
   Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);  // W = I
+  std::array<bool, kNumLimbs> held_definite{};  // no tip-held eigenvalue below 0
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs[j];
     p.A = &d.A_theta[j];
@@ -219,6 +220,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     p.X.resize(np, 3);
     p.scale = p.H.frobenius_norm();
     if (!(p.scale > 0) || !p.evaluate(0.0)) return false;
+    held_definite[j] = p.count == 0;
     // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
     // its energy is dw^T A_pose^T M^-1 A_pose dw.
     if (!(p.M_eigenvalues.cwiseAbs().minCoeff() > kRankTolerance * p.M_eigenvalues.cwiseAbs().maxCoeff())) return false;
@@ -237,8 +239,12 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     const double t = std::max(margin, 2 * tau);
     if (!p.evaluate_near(t, floor)) return false;
     if (p.count == 0) continue;  // every eigenvalue >= t: neither neutral nor the margin
+    // The bisection starts at 0 where no tip-held eigenvalue lies below it
+    // (the count at 0 is known): some ten fewer factorisations per limb than
+    // from -||H||.
     double lowest = 0;
-    if (!smallest_tip_held_eigenvalue(p, -1.01 * p.scale, p.shift, p.count, floor, &lowest)) return false;
+    const double lo = held_definite[j] ? 0.0 : -1.01 * p.scale;
+    if (!smallest_tip_held_eigenvalue(p, lo, p.shift, p.count, floor, &lowest)) return false;
     margin = std::min(margin, lowest);
     if (lowest <= tau) {
       int below = 0, above = 0;

@@ -222,8 +222,9 @@ InverseVerdict InverseProgram::judge_uncached(const Eigen::VectorXd& y) {
   const Eigen::VectorXd gz = g.cwiseProduct(variable_scale_);
   const double gradient = gz.lpNorm<Eigen::Infinity>();
   v.threshold = kStationarityTolerance * std::max(gradient, start_gradient_) + kAbsoluteStationarity;
-  // A bound is active where z sits on it to round-off (the backends end on it).
-  const auto on = [&](double a, double b) { return std::isfinite(b) && std::abs(a - b) <= 1e-12 * (1 + std::abs(b)); };
+  // A bound is active where z is within kActiveLimitDistance of it: the
+  // active-set backends end on it, an interior-point one (ipopt) just inside.
+  const auto on = [&](double a, double b) { return std::isfinite(b) && std::abs(a - b) <= kActiveLimitDistance; };
   std::vector<std::pair<int, double>> active;  // index, +1 lower / -1 upper
   for (int i = 0; i < n_; ++i) {
     if (on(z(i), lower_z(i))) active.emplace_back(i, 1.0);

@@ -15,13 +15,13 @@ ChartWalker::ChartWalker(const WrenchChart& chart)
     : chart_(chart), point_(chart.make_point()), trial_(chart.make_point()),
       length_(chart.manipulator()->characteristic_length) {}
 
-bool ChartWalker::project(ChartWrenches* z, int max_iterations, double tolerance) {
+bool ChartWalker::project(ChartWrenches* z, int max_iterations, double tolerance, const Eigen::Vector3d& offsets) {
   const ChartWrenches& s = chart_.wrench_scale();
   if (!chart_.shoot(*z, true, &point_)) return false;
-  double norm = point_.offsets.norm() / length_;
+  double norm = (point_.offsets - offsets).norm() / length_;
   for (int it = 0; it < max_iterations && norm > tolerance; ++it) {
     const Eigen::Matrix<double, 3, 6> A = point_.J_offsets_z * s.asDiagonal() / length_;
-    Vector6d dw = -A.transpose() * (A * A.transpose()).partialPivLu().solve(point_.offsets / length_);
+    Vector6d dw = -A.transpose() * (A * A.transpose()).partialPivLu().solve((point_.offsets - offsets) / length_);
     if (!dw.allFinite()) return false;
     const double size = dw.lpNorm<Eigen::Infinity>();
     if (size > kMaxScaledStep) dw *= kMaxScaledStep / size;
@@ -31,14 +31,14 @@ bool ChartWalker::project(ChartWrenches* z, int max_iterations, double tolerance
     double t = 1.0;
     for (int k = 0; k < 5 && !accepted; ++k, t *= 0.5) {
       const ChartWrenches zt = *z + t * s.cwiseProduct(dw);
-      if (chart_.shoot(zt, true, &trial_) && trial_.offsets.norm() / length_ < norm) {
+      if (chart_.shoot(zt, true, &trial_) && (trial_.offsets - offsets).norm() / length_ < norm) {
         *z = zt;
         std::swap(point_, trial_);
         accepted = true;
       }
     }
     if (!accepted) return false;
-    norm = point_.offsets.norm() / length_;
+    norm = (point_.offsets - offsets).norm() / length_;
   }
   return norm <= tolerance;
 }

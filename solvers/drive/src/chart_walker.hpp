@@ -28,7 +28,10 @@ class ChartWalker {
   // Minimum-norm Gauss-Newton in the scaled wrenches onto the solution set
   // (the nearest point of it, to first order), with backtracking. Leaves
   // point() shot at z with its Jacobians. False if it does not get there.
-  bool project(ChartWrenches* z, int max_iterations = 10, double tolerance = kOnRailsTolerance);
+  // `offsets`: onto the set where the bases are that far off their rails
+  // instead (a homotopy's intermediate sets; m).
+  bool project(ChartWrenches* z, int max_iterations = 10, double tolerance = kOnRailsTolerance,
+               const Eigen::Vector3d& offsets = Eigen::Vector3d::Zero());
 
   // At point(): an orthonormal basis (6 x 3) of the solution set's tangent
   // space in the scaled wrenches, and d inputs / d scaled wrenches in the

@@ -52,6 +52,22 @@ std::shared_ptr<const Manipulator> coarse_manipulator(const Manipulator& m, int 
   return make_manipulator(model);
 }
 
+// A coarse point's wrenches onto this model's rails, by a homotopy: its
+// strips shot here put the bases off their rails by the two
+// discretisations' difference, and the bases are brought back in
+// kLiftSteps steps, each projection starting near the set it ends on. One
+// minimum-norm projection of the whole offset can end on another sheet of
+// the set (psi1 moved by 2.5 rad, measured at n = 500 from n = 40).
+bool lift_onto_rails(ChartWalker& walker, ChartWrenches* z) {
+  constexpr int kLiftSteps = 4;
+  if (!walker.project(z, 0, HUGE_VAL)) return false;  // z shot as it is
+  const Eigen::Vector3d off = walker.point().offsets;
+  for (int k = 1; k < kLiftSteps; ++k)
+    if (!walker.project(z, 10, drive_detail::kIntermediateTolerance, (1.0 - double(k) / kLiftSteps) * off))
+      return false;
+  return walker.project(z, 30);
+}
+
 // The first stage of the refinement on a coarse sampling: the candidates
 // (distinct, stable), in rank order, each analysed and refined on the
 // coarse model itself, where a refinement costs ~n_coarse / n of one here.
@@ -196,7 +212,7 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
       bool within = false;
       for (const RedundancySample* from : {sample, fallback}) {
         lifted.z = from->z;
-        within = walker.project(&lifted.z, 30) &&
+        within = lift_onto_rails(walker, &lifted.z) &&
                  inputs_within_limits(manipulator->model, chart.inverse_unknowns(lifted.z, walker.point()).head<6>());
         if (within) break;
       }
@@ -242,7 +258,10 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
     if (std::isfinite(newton_in_chart(problem, objective, walker, options.newton_iterations, &z, &stationary))) {
       const Eigen::VectorXd y = chart.inverse_unknowns(z, walker.point());
       double f;
-      if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value) {
+      // Not above the best by more than the noise of two evaluations of one
+      // optimum (the refinement's and the Newton's differ by ~1e-11
+      // relative at n = 100): a minimum by the Newton is worth that much.
+      if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value * (1 + 1e-9) + 1e-15) {
         const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
         if (a.stable) {
           out.found = false;  // replaces the best even at an equal value: its verdict stands

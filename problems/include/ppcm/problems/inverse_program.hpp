@@ -24,7 +24,8 @@
 // kStationarityTolerance times the larger of |grad_z f|_inf there and at the
 // start (so that an objective whose minimum is 0 can pass), plus 1e-12
 // (rounding noise at an attained 0); and the active bounds' multipliers have
-// the sign of a minimum. Measured at converged points (n = 20): 1e-14..1e-10
+// the sign of a minimum. A bound is active within kActiveLimitDistance.
+// Measured at converged points (n = 20): 1e-14..1e-10
 // relative on `nearest` and `min-energy` from tracked starts, up to 1e-7 on
 // the stiffness objectives and 2e-6 from some multistart seeds.
 #pragma once
@@ -41,6 +42,12 @@
 namespace ppcm {
 
 inline constexpr double kStationarityTolerance = 1e-5;  // relative projected gradient in z
+// A limit counts active within this distance in z (25 nm of q, 0.1 urad of
+// psi): ipopt (tol 1e-8) ends an optimum on a limit 1e-11..1e-8 inside it.
+// That near, with the gradient pushing into the limit, the point is
+// first-order stationary: reaching the limit changes f by at most
+// 1e-7 |grad_z f|, far below the stationarity tolerance.
+inline constexpr double kActiveLimitDistance = 1e-7;
 
 struct VariableSet {
   std::string name;  // "u", "theta_1".."theta_3", "F_1".."F_3"
