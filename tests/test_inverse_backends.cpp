@@ -169,8 +169,11 @@ TEST(InverseVerdict, AnOptimumEndedJustInsideTwoLimitsIsAMinimum) {
     o.search = InverseSearch::kLocal;
     const InverseResult r = solve_inverse(model, Pose(0, 0.15, 0), Wrench::Zero(), *objective, o);
     ASSERT_TRUE(r.report.converged()) << backend << ": " << r.report.message;
-    if (std::string(backend) == "ipopt")
+    if (std::string(backend) == "ipopt") {
       EXPECT_NE(r.report.message.find("2 input(s) at a limit"), std::string::npos) << r.report.message;
+      // The case in point: strictly inside, beyond the old round-off rule.
+      EXPECT_GT(r.inputs(0) - model.prismatic_limits.min, 1e-12 * (1 + std::abs(model.prismatic_limits.min)));
+    }
     // On the limits to the active distance in z (q scaled by l = 0.25 m).
     EXPECT_NEAR(r.inputs(0), model.prismatic_limits.min, kActiveLimitDistance * 0.25) << backend;
     EXPECT_NEAR(r.inputs(4), model.prismatic_limits.max, kActiveLimitDistance * 0.25) << backend;

@@ -285,6 +285,35 @@ TEST(GlobalSearch, TheLiftedCandidatesStayOnTheirSheet) {
   EXPECT_NEAR(found[1].value, found[0].value, 0.01 * found[0].value);
 }
 
+// The chart's Newton holds an input for its step where the step would
+// cross the input's limit; at its end it may sit off that limit with the
+// gradient not pushing it (multiplier ~1e-11). The optimality test then
+// takes that input as free. Requiring every held input's multiplier to count
+// left this unattainable target (seed 1, target 0 of the study, n = 100)
+// unfinished, and the ipopt polish followed (37 s at n = 1000). Now a
+// minimum by the Newton, with the value an ipopt polish from it ends at
+// (1e-7: ipopt ends 1e-8 inside the limit that stays held). ~1 s.
+TEST(GlobalSearch, AnInputHeldOffItsLimitWithoutMultiplierIsFree) {
+  if (!has_inverse_backend("ipopt")) GTEST_SKIP() << "needs ipopt, the polish (PPCM_WITH_IPOPT=OFF)";
+  Model model = default_model();
+  model.discretization.segments = 100;
+  const AttainableTarget t = attainable_targets(model, 1, 1)[0];
+  const InverseEquilibrium problem(make_manipulator(model), t.pose, t.load);
+  const auto objective = make_target_stiffness_objective(t.stiffness);
+  const auto ipopt = make_inverse_backend("ipopt");
+  const GlobalSearchResult g = search_globally(problem, *objective, ipopt.get(), GlobalSearchOptions{});
+  ASSERT_TRUE(g.found);
+  EXPECT_FALSE(g.met);  // unattainable at this n: the sampling misses its sheet (README)
+  EXPECT_TRUE(g.stationary);
+  EXPECT_FALSE(g.polished);
+  Eigen::VectorXd y = g.y;
+  const SolveReport polish = ipopt->solve(problem, *objective, &y);
+  ASSERT_TRUE(polish.converged()) << polish.message;
+  double f;
+  ASSERT_TRUE(objective->evaluate(problem, y, &f, nullptr));
+  EXPECT_NEAR(f, g.value, 1e-7 * g.value);
+}
+
 // On a coarse sampling (n = 200 searched on n = 40) the candidates are
 // refined on the coarse model and only the best fine_candidates again at
 // n = 200: the max-stiffness optimum along x is the one a search on the

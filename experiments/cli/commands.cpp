@@ -115,17 +115,19 @@ Wrench parse_load(const std::optional<std::string>& text, const char* option) {
 }
 
 // An untimed first pass through the solve's code, on a copy of the model
-// with at most 4 segments. Without it a fresh process's first solve also
-// pays for the process's first run of that code (page faults on code and
-// heap, cold caches): 0.4-0.6 ms on the development machine, 4 times the
-// solve itself at n = 20, and not what solve_time_s measures. Its answer or
-// error is dropped: the timed solve reports for itself.
-void warm_up(const Model& model, const Inputs& u, const Wrench& load, StartArgs start, const Deadline& deadline) {
+// with 4 segments. Without it a fresh process's first solve also pays for
+// the process's first run of that code (page faults on code and heap, cold
+// caches): 0.4-0.6 ms on the development machine, 4 times the solve itself
+// at n = 20 (with ipopt 6 ms of 28), and not what solve_time_s measures.
+// Its answer or error is dropped: the timed solve reports for itself. Not
+// with --time-limit (the limit is the answer's) nor at 4 segments or fewer
+// (the copy would be the model: a failing solve would run twice).
+void warm_up(const Model& model, const Inputs& u, const Wrench& load, StartArgs start) {
   Model small = model;
-  small.discretization.segments = std::min(model.discretization.segments, 4);
+  small.discretization.segments = 4;
   start.guess_file.reset();  // a state written for n segments does not fit the copy
   try {
-    (void)start_equilibrium(small, u, load, start, deadline);
+    (void)start_equilibrium(small, u, load, start, Deadline{});
   } catch (const std::exception&) {
   }
 }
@@ -137,7 +139,7 @@ int run_forward(const Model& model, const CommonOptions& common, const ForwardAr
   check_inputs(model, u);
   const Wrench load = parse_load(a.load, "--load");
   const Deadline deadline = solve_deadline(a.time_limit);
-  if (!a.solve && !a.cold) warm_up(model, u, load, a.start, deadline);
+  if (!a.solve && !a.cold && !a.time_limit && model.discretization.segments > 4) warm_up(model, u, load, a.start);
   const auto cold = [&] { return start_equilibrium(model, u, load, a.start, deadline); };
   const ForwardResult r = a.solve ? a.solve(u, load, deadline, cold) : cold();
   const auto j = forward_json(model, r);

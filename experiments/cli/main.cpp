@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
   add_time_limit_option(forward_cmd, fwd.time_limit);
   forward_cmd->add_flag("--cold", fwd.cold,
                         "time the process's first solve as it comes: no untimed warm-up on a 4-segment copy of "
-                        "the model before it (see solve_time_s)");
+                        "the model before it (see solve_time_s; there is none with --time-limit either)");
   forward_cmd->footer(
       "Examples:\n"
       "  ppcm forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --load 1,-2,0.05\n"

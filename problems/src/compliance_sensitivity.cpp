@@ -23,7 +23,7 @@ namespace {
 // loses rank: a self-stress of the parallel strips), or 1e-8 with axial
 // joints (the strips stretch, M is regular and C smooth there).
 constexpr double kMinReciprocalCondition = 1e-12;
-constexpr int kLargestDenseFallback = 300;  // joints per strip: a dense LU of ~900 unknowns, ~0.1 s
+constexpr int kLargestDenseFallback = 300;  // segments: a dense LU of ~900 unknowns, ~0.1 s (no axial joints)
 
 // Symmetric Ruiz equilibration: D with every row of D M D of largest entry
 // near 1, so that rcond measures M and not the units of its rows (N m/rad,
@@ -209,9 +209,11 @@ void contract(const InverseEquilibrium& problem, const EnergyEquilibrium& energy
 }
 
 // The energy form at y, its constraints evaluated, the multipliers, and W.
-// False where M is singular (or y is not a valid point).
+// False where M is singular (or y is not a valid point), and, for a
+// derivative (`derivative`) beyond kLargestDenseFallback segments, where
+// only the dense path could answer.
 bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, AnalysisMethod method,
-              const EnergyEquilibrium& energy, Eigen::Matrix<double, 9, 1>& lambda, Workspace& ws,
+              const EnergyEquilibrium& energy, Eigen::Matrix<double, 9, 1>& lambda, Workspace& ws, bool derivative,
               bool* structured = nullptr) {
   Eigen::VectorXd& x = ws.x;
   const InverseLayout& L = problem.layout();
@@ -228,11 +230,15 @@ bool solve_at(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Analy
   const bool fast = method == AnalysisMethod::kAutomatic && np > 3 && solve_kkt_structured(energy, x, lambda, ws);
   if (structured) *structured = fast;
   if (fast) return true;
-  // Automatic: the dense fallback only up to kLargestDenseFallback joints
-  // per strip. Beyond, where the elimination refuses (a nearly straight
-  // strip), a dense LU costs seconds per call (3000 unknowns at n = 1000)
-  // and its rcond mostly falls below the threshold anyway.
-  if (method == AnalysisMethod::kAutomatic && np > kLargestDenseFallback) return false;
+  // Automatic, for a derivative: the dense fallback only up to
+  // kLargestDenseFallback segments. Beyond, where the elimination refuses
+  // (a nearly straight strip), a dense LU costs seconds per call (3000
+  // unknowns at n = 1000), and the chart refinement asked for one at every
+  // step near such a strip. A value (C alone) still takes it, as the
+  // analysis does.
+  if (method == AnalysisMethod::kAutomatic && derivative &&
+      problem.model().discretization.segments > kLargestDenseFallback)
+    return false;
   return solve_kkt_dense(energy, x, lambda, ws);
 }
 
@@ -245,7 +251,7 @@ bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::Vect
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
   Workspace& ws = workspace();
   Eigen::Matrix<double, 9, 1> lambda;
-  if (!solve_at(problem, y, method, energy, lambda, ws)) return false;
+  if (!solve_at(problem, y, method, energy, lambda, ws, gradient != nullptr)) return false;
   const Eigen::Matrix3d C_sym = 0.5 * (ws.w.pose + ws.w.pose.transpose());
   if (C) *C = C_sym;
   if (!gradient) return true;
@@ -273,7 +279,7 @@ bool compliance_jacobian(const InverseEquilibrium& problem, const Eigen::VectorX
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs_of(y), problem.load());
   Workspace& ws = workspace();
   Eigen::Matrix<double, 9, 1> lambda;
-  if (!solve_at(problem, y, method, energy, lambda, ws, structured)) return false;
+  if (!solve_at(problem, y, method, energy, lambda, ws, D != nullptr, structured)) return false;
   if (C) *C = 0.5 * (ws.w.pose + ws.w.pose.transpose());
   if (!D) return true;
   // The six distinct entries with the symmetric unit weights (e_a e_b^T +

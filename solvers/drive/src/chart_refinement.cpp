@@ -52,16 +52,21 @@ bool leaves_through_limit(const InverseEquilibrium& problem, const Inputs& u, in
 // least-norm a_p of the constraint plus the model's minimiser in their null
 // space (*free: its orthonormal basis, 3 x k), where A is lifted to
 // positive definite if it is not.
+// An orthonormal basis (3 x k) of the directions that `rows` (h x 3) do not
+// move: all three where there are no rows, none where they have rank 3.
+Eigen::MatrixXd null_space_of(const Eigen::MatrixXd& rows) {
+  if (rows.rows() == 0) return Eigen::MatrixXd::Identity(3, 3);
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(rows);
+  if (lu.rank() >= 3) return Eigen::MatrixXd(3, 0);
+  return lu.kernel().householderQr().householderQ() * Eigen::MatrixXd::Identity(3, 3 - lu.rank());
+}
+
 Eigen::Vector3d constrained_step(const Eigen::Matrix3d& A, const Eigen::Vector3d& g, const Eigen::MatrixXd& rows,
                                  const Eigen::VectorXd& target, Eigen::MatrixXd* free) {
   const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(rows);
   const Eigen::Vector3d a_p = cod.solve(target);
-  Eigen::FullPivLU<Eigen::MatrixXd> lu(rows);
-  if (lu.rank() >= 3) {
-    free->resize(3, 0);
-    return a_p;
-  }
-  *free = lu.kernel().householderQr().householderQ() * Eigen::MatrixXd::Identity(3, 3 - lu.rank());
+  *free = null_space_of(rows);
+  if (free->cols() == 0) return a_p;
   const Eigen::MatrixXd reduced = lifted_to_positive_definite(Eigen::MatrixXd(free->transpose() * A * *free));
   return a_p + *free * reduced.ldlt().solve(-free->transpose() * (g + A * a_p));
 }
@@ -271,22 +276,38 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
         H_L += multipliers(k) * held.side[k] * 0.5 * (H_u[held.held[k]] + H_u[held.held[k]].transpose());
       }
     }
-    // Stationary: in the directions the limits leave free, a positive
-    // definite Hessian (of the Lagrangian) whose Newton step predicts a
-    // decrease below 1e-12 of |f|; inputs held at a limit lie on it (within
-    // 1e-11) with positive multipliers (the gradient pushes them out).
+    // Stationary: in the directions the limits that count (kept) leave
+    // free, a positive definite Hessian (of the Lagrangian) whose Newton
+    // step predicts a decrease below 1e-12 of |f|; the kept inputs lie on
+    // their limits (within 1e-11) with positive multipliers (the gradient
+    // pushes them out). A held input whose multiplier does not count is
+    // tested as free: where it sits off its limit with the gradient not
+    // pushing it (measured: 2e-4 off, multiplier 1e-11), the point is a
+    // minimum of the limits that count, which requiring every held input's
+    // multiplier used to miss (the search then polished for 37 s at n = 1000).
     // escape: at a saddle (a negative curvature in the free directions), the
     // unit direction of the least one, downhill, added to the trials (the
     // lifted Newton step has no part in it where the gradient has none).
     const Eigen::MatrixXd& N = held.free;
+    Eigen::MatrixXd kept_rows(kept.size(), 3);
+    double kept_gap = 0.0;
+    for (size_t q = 0; q < kept.size(); ++q) {
+      kept_rows.row(q) = M.row(held.held[kept[q]]);
+      kept_gap = std::max(kept_gap, std::abs(held.to_limit[kept[q]]));
+    }
+    const Eigen::MatrixXd N_test = kept.size() == held.held.size() ? N : null_space_of(kept_rows);
     Eigen::Vector3d escape = Eigen::Vector3d::Zero();
     bool optimum = true;
-    if (N.cols() > 0) {
-      const Eigen::MatrixXd H_free = N.transpose() * H_L * N;
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig(H_free);
-      const Eigen::VectorXd b = H_free.ldlt().solve(-N.transpose() * g);
+    if (N_test.cols() > 0) {
+      const Eigen::MatrixXd H_test = N_test.transpose() * H_L * N_test;
+      const Eigen::VectorXd b = H_test.ldlt().solve(-N_test.transpose() * g);
       // (1e-6: above the differenced Hessian's error, ~1e-7 of its scale.)
-      optimum = free_eig.eigenvalues()(0) > 1e-6 * h_scale && 0.5 * b.dot(H_free * b) <= 1e-12 * std::abs(f) + 1e-300;
+      optimum = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H_test, Eigen::EigenvaluesOnly).eigenvalues()(0) >
+                    1e-6 * h_scale &&
+                0.5 * b.dot(H_test * b) <= 1e-12 * std::abs(f) + 1e-300;
+    }
+    if (N.cols() > 0) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig(N.transpose() * H_L * N);
       if (free_eig.eigenvalues()(0) < -1e-8 * h_scale) {
         escape = (N * free_eig.eigenvectors().col(0)).normalized();
         if (escape.dot(g) > 0) escape = -escape;
@@ -295,9 +316,7 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
           if (leaves_through_limit(problem, u, i, M.row(i).dot(escape))) escape.setZero();
       }
     }
-    // Every held input with a multiplier that counts (kept): one near 0
-    // leaves the second order off that limit untested.
-    if (!held.held.empty()) optimum = optimum && held.gap <= 1e-11 && kept.size() == held.held.size();
+    if (!kept.empty()) optimum = optimum && kept_gap <= 1e-11;
     if (optimum) {
       if (stationary) *stationary = true;
       break;

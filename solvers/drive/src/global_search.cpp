@@ -58,13 +58,17 @@ std::shared_ptr<const Manipulator> coarse_manipulator(const Manipulator& m, int 
 // kLiftSteps steps, each projection starting near the set it ends on. One
 // minimum-norm projection of the whole offset can end on another sheet of
 // the set (psi1 moved by 2.5 rad, measured at n = 500 from n = 40).
+// Where a step of the homotopy fails, the one projection from z, as before.
 bool lift_onto_rails(ChartWalker& walker, ChartWrenches* z) {
   constexpr int kLiftSteps = 4;
+  const ChartWrenches z0 = *z;
   if (!walker.project(z, 0, HUGE_VAL)) return false;  // z shot as it is
   const Eigen::Vector3d off = walker.point().offsets;
-  for (int k = 1; k < kLiftSteps; ++k)
-    if (!walker.project(z, 10, drive_detail::kIntermediateTolerance, (1.0 - double(k) / kLiftSteps) * off))
-      return false;
+  bool followed = true;
+  for (int k = 1; k < kLiftSteps && followed; ++k)
+    followed = walker.project(z, 10, drive_detail::kIntermediateTolerance, (1.0 - double(k) / kLiftSteps) * off);
+  if (followed && walker.project(z, 30)) return true;
+  *z = z0;
   return walker.project(z, 30);
 }
 
@@ -261,7 +265,8 @@ void search_samples(const InverseEquilibrium& problem, const InverseObjective& o
       // Not above the best by more than the noise of two evaluations of one
       // optimum (the refinement's and the Newton's differ by ~1e-11
       // relative at n = 100): a minimum by the Newton is worth that much.
-      if (value_at(problem, objective, chart, walker.point(), y, &f) && f <= out.value * (1 + 1e-9) + 1e-15) {
+      if (value_at(problem, objective, chart, walker.point(), y, &f) &&
+          f <= out.value + 1e-9 * std::abs(out.value) + 1e-15) {
         const EquilibriumAnalysis a = analyze_inverse_point(problem, y);
         if (a.stable) {
           out.found = false;  // replaces the best even at an equal value: its verdict stands

@@ -20,10 +20,11 @@
 //    M_j = A_j X_j (3 x 3), the pose block is S = H_pp + sum A_pj^T M_j^-1 A_pj,
 //    C = S^-1, W_lambda_j = M_j^-1 A_pj C and W_theta_j = -X_j W_lambda_j.
 //    Where a limb's factor has a tiny pivot, A_j loses rank (straight
-//    strips) or M_j or S is near-singular, the dense path decides, up to
-//    300 joints per strip; beyond, such a point is refused (false): a
-//    dense LU there takes seconds per call, and the stiffness search's
-//    refinement called it at every step near a nearly straight strip;
+//    strips) or M_j or S is near-singular, the dense path decides; for a
+//    derivative (the gradient, the Jacobian D) only up to 300 segments.
+//    Beyond, such a point is refused (false): a dense LU there takes
+//    seconds per call, and the stiffness search's refinement asked for one
+//    at every step near a nearly straight strip. C alone is still answered;
 //  - dense (the reference): LU of the equilibrated M, O(n^3).
 // The contraction needs P = W G W^T only through its "shells" (sums along
 // the chain, limb_kinematics.hpp), O(n) from the n x 3 blocks of W.
@@ -41,9 +42,9 @@ namespace ppcm {
 // Fills C (3x3) at y; if G and gradient are not null, also gradient =
 // d<G, C>/dy (size of the inverse layout). Returns false where M is singular
 // (C is then not a smooth function of y: straight strips, a singular
-// equilibrium), and, with more than 300 joints per strip, where only the
-// dense path could answer. method = kDense: the dense reference only, at
-// any size.
+// equilibrium), and, for a gradient with more than 300 segments, where only
+// the dense path could answer. method = kDense: the dense reference only,
+// at any size.
 bool compliance_sensitivity(const InverseEquilibrium& problem, const Eigen::VectorXd& y, Eigen::Matrix3d* C,
                             const Eigen::Matrix3d* G, Eigen::VectorXd* gradient,
                             AnalysisMethod method = AnalysisMethod::kAutomatic);
