@@ -280,7 +280,7 @@ TEST(GlobalSearch, TheLiftedCandidatesStayOnTheirSheet) {
     EXPECT_TRUE(g.stationary) << segments;
     EXPECT_FALSE(g.polished) << segments;
   }
-  EXPECT_LT((found[0].y - found[1].y).head<6>().lpNorm<Eigen::Infinity>(), 1e-3)
+  EXPECT_LT((found[0].y.head<6>() - found[1].y.head<6>()).lpNorm<Eigen::Infinity>(), 1e-3)
       << found[0].y.head<6>().transpose() << "\n" << found[1].y.head<6>().transpose();
   EXPECT_NEAR(found[1].value, found[0].value, 0.01 * found[0].value);
 }

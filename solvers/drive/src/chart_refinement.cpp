@@ -48,10 +48,6 @@ bool leaves_through_limit(const InverseEquilibrium& problem, const Inputs& u, in
   return (to_min < 1e-3 && du < 0) || (to_max < 1e-3 && du > 0);
 }
 
-// The minimiser of 1/2 a^T A a + g^T a subject to rows a = target: the
-// least-norm a_p of the constraint plus the model's minimiser in their null
-// space (*free: its orthonormal basis, 3 x k), where A is lifted to
-// positive definite if it is not.
 // An orthonormal basis (3 x k) of the directions that `rows` (h x 3) do not
 // move: all three where there are no rows, none where they have rank 3.
 Eigen::MatrixXd null_space_of(const Eigen::MatrixXd& rows) {
@@ -61,6 +57,10 @@ Eigen::MatrixXd null_space_of(const Eigen::MatrixXd& rows) {
   return lu.kernel().householderQr().householderQ() * Eigen::MatrixXd::Identity(3, 3 - lu.rank());
 }
 
+// The minimiser of 1/2 a^T A a + g^T a subject to rows a = target: the
+// least-norm a_p of the constraint plus the model's minimiser in their null
+// space (*free: its orthonormal basis, 3 x k), where A is lifted to
+// positive definite if it is not.
 Eigen::Vector3d constrained_step(const Eigen::Matrix3d& A, const Eigen::Vector3d& g, const Eigen::MatrixXd& rows,
                                  const Eigen::VectorXd& target, Eigen::MatrixXd* free) {
   const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(rows);
