@@ -81,22 +81,30 @@ TEST(StructuredAnalysis, EqualsTheDenseOneOnEveryModeOfTheDefaultModel) {
   EXPECT_GE(structured, total * 9 / 10);  // the fallback is rare on bent strips
 }
 
-TEST(StructuredAnalysis, StraightHomeFallsBack) {
+// The straight home state (each limb's closure of rank 2) takes the O(n)
+// path too and answers as the dense reference: at n = 600 the dense one
+// took about 1 s and 0.2 GB per call, and every inverse from home asked it.
+// Tolerances as EqualsTheDenseOneOnEveryModeOfTheDefaultModel's.
+TEST(StructuredAnalysis, StraightHomeTakesTheStructuredPath) {
   const Model m = default_model();
   const StraightConfiguration home = straight_configuration(m);
   const ForwardEquilibrium fwd(m, home.inputs, Wrench::Zero());
   const Eigen::VectorXd x = fwd.straight_state(home.pose);
   const EquilibriumAnalysis s = analyze_forward_state(fwd, x);
   const EquilibriumAnalysis d = analyze_forward_state(fwd, x, AnalysisMethod::kDense);
-  EXPECT_FALSE(s.structured);
+  EXPECT_TRUE(s.structured);
   EXPECT_LT(s.platform_freedom, 3);
+  EXPECT_EQ(s.platform_freedom, d.platform_freedom);
   EXPECT_FALSE(s.wrenches_unique);
+  EXPECT_FALSE(d.wrenches_unique);
+  EXPECT_TRUE(s.stable);
   EXPECT_EQ(s.stable, d.stable);
-  EXPECT_EQ(s.stability_margin, d.stability_margin);
-  EXPECT_EQ(s.compliance, d.compliance);
+  EXPECT_NEAR(s.stability_margin, d.stability_margin, 1e-9 * std::abs(d.stability_margin));
   // Straight strips hold the platform rigidly along them: C is singular, and
   // still computed (its projection on the free platform motions).
   EXPECT_TRUE(s.has_compliance);
+  EXPECT_LE((s.compliance - d.compliance).norm(), 1e-8 * d.compliance.norm());
+  EXPECT_FALSE(s.stiffness.has_value());
 }
 
 // Every sample of the redundancy at (0, 0.2 m, 0), the redundancy

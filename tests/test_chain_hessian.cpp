@@ -208,19 +208,40 @@ TEST(ChainHessian, StructuredAnalysisEqualsTheDenseOneAtBentPoints) {
   EXPECT_GT(unstable, 3);
 }
 
-TEST(ChainHessian, StraightHomeFallsBackToTheDenseAnalysis) {
-  const Model m = default_model();
-  const StraightConfiguration home = straight_configuration(m);
-  const EnergyEquilibrium e(m, home.inputs, Wrench::Zero());
-  VectorXd x = VectorXd::Zero(e.layout().size());
-  x.tail<3>() = home.pose;
-  Eigen::Matrix<double, 9, 1> lambda = Eigen::Matrix<double, 9, 1>::Zero();
-  const EquilibriumAnalysis s = analyze_equilibrium(e, x, lambda);
-  const EquilibriumAnalysis dn = analyze_equilibrium(e, x, lambda, AnalysisMethod::kDense);
-  EXPECT_FALSE(s.structured);
-  EXPECT_LT(s.platform_freedom, 3);
-  EXPECT_EQ(s.stable, dn.stable);
-  EXPECT_EQ(s.stability_margin, dn.stability_margin);
+// Straight inextensible strips (the home configuration): no joint moves a
+// tip along its strip, each limb's closure has rank 2 and forbids the
+// platform a direction. The structured analysis takes the rank-2 rows and
+// the dense reference's admissible platform motions; both must agree with
+// the tip wrenches zero (home) and with arbitrary ones (geometric terms,
+// tension or compression along the strips: the formulas hold at any lambda).
+TEST(ChainHessian, StraightStripsTakeTheStructuredAnalysisAsTheDenseOne) {
+  int unstable = 0;
+  for (int n : {10, 20, 60}) {
+    Model m = default_model();
+    m.discretization = {n, false};
+    const StraightConfiguration home = straight_configuration(m);
+    const EnergyEquilibrium e(m, home.inputs, Wrench::Zero());
+    VectorXd x = VectorXd::Zero(e.layout().size());
+    x.tail<3>() = home.pose;
+    std::mt19937 rng(7);
+    std::normal_distribution<double> N(0.0, 1.0);
+    for (double force : {0.0, 3.0, 30.0, 100.0, 300.0}) {
+      SCOPED_TRACE("n " + std::to_string(n) + " force " + std::to_string(force));
+      // Forces of about `force` N (beyond the strips' buckling loads at the
+      // largest), moments of a tenth of that in N m.
+      Eigen::Matrix<double, 9, 1> lambda;
+      for (int i = 0; i < 9; ++i) lambda(i) = force * N(rng) * (i % 3 == 2 ? 0.1 : 1.0);
+      const EquilibriumAnalysis s = analyze_equilibrium(e, x, lambda);
+      const EquilibriumAnalysis dn = analyze_equilibrium(e, x, lambda, AnalysisMethod::kDense);
+      EXPECT_TRUE(s.structured);
+      EXPECT_LT(dn.platform_freedom, 3);  // the case this test is about
+      const double scale = e.chain(0).passive_stiffness.maxCoeff() * std::sqrt(double(n));
+      expect_same_analysis(s, dn, scale, 1e-8);
+      EXPECT_EQ(s.has_compliance, dn.has_compliance);
+      unstable += !dn.stable;
+    }
+  }
+  EXPECT_GT(unstable, 0);  // compressed straight strips buckle: the unstable side is covered
 }
 
 }  // namespace

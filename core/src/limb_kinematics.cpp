@@ -21,35 +21,48 @@ void limb_forward_kinematics(const LimbChain& chain, const Eigen::Ref<const Eige
   // drifts from (cos, sin) of the summed angle by about sqrt(i) round-offs,
   // 1e-15 at thousands of joints.
   const int m = chain.num_joints();
-  Vec2 t = Vec2::Zero();
-  double angle = 0.0, c = 1.0, s = 0.0;
-  for (int i = 0; i < m; ++i) {
+  // Plain doubles, not Vec2: as an Eigen 2-vector the loop-carried t was
+  // kept on the stack and its halves reloaded each joint (perf: a third of
+  // this function's time on that reload).
+  double tx = 0.0, ty = 0.0, angle = 0.0, c = 1.0, s = 0.0;
+  eigen_assert(out->spatial_jacobian.cols() == m);
+  double* J = out->spatial_jacobian.data();  // column-major 3 x m: column i at J + 3 i
+  for (int i = 0; i < m; ++i, J += 3) {
     const se2::Tangent& z = chain.twists[i];
+    const double vx = z(0), vy = z(1), w = z(2);
     // Ad(G) zeta = (R v + omega (t_y, -t_x), omega)
-    out->spatial_jacobian(0, i) = c * z(0) - s * z(1) + z(2) * t.y();
-    out->spatial_jacobian(1, i) = s * z(0) + c * z(1) - z(2) * t.x();
-    out->spatial_jacobian(2, i) = z(2);
+    J[0] = c * vx - s * vy + w * ty;
+    J[1] = s * vx + c * vy - w * tx;
+    J[2] = w;
     const double th = joints(i);
-    Vec2 d;  // translation of exp(zeta theta) = V(omega theta) v theta
-    if (z(2) == 0.0) {
-      d = z.head<2>() * th;
+    double dx, dy;  // translation of exp(zeta theta) = V(omega theta) v theta
+    if (w == 0.0) {
+      dx = vx * th;
+      dy = vy * th;
     } else {
-      const double a = z(2) * th;
+      const double a = w * th;
       double sa, omc;  // sin a and 1 - cos a, the latter without cancellation
       small_angle_sin_omc(a, &sa, &omc);
       const double ca = 1.0 - omc;
-      d = Vec2(sa * z(0) - omc * z(1), omc * z(0) + sa * z(1)) / z(2);
+      dx = sa * vx - omc * vy;
+      dy = omc * vx + sa * vy;
+      if (w != 1.0) {  // a revolute twist of the plane mostly has a unit axis: no division then
+        dx /= w;
+        dy /= w;
+      }
       const double cn = c * ca - s * sa, sn = s * ca + c * sa;
-      t += Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y());
+      tx += c * dx - s * dy;
+      ty += s * dx + c * dy;
       angle += a;
       c = cn;
       s = sn;
       continue;
     }
-    t += Vec2(c * d.x() - s * d.y(), s * d.x() + c * d.y());
+    tx += c * dx - s * dy;
+    ty += s * dx + c * dy;
   }
   const SE2& tr = chain.tip_reference;
-  out->tip = {t + Vec2(c * tr.t.x() - s * tr.t.y(), s * tr.t.x() + c * tr.t.y()), angle + tr.angle};
+  out->tip = {Vec2(tx + (c * tr.t.x() - s * tr.t.y()), ty + (s * tr.t.x() + c * tr.t.y())), angle + tr.angle};
 }
 
 void limb_wrench_jacobian(const LimbKinematics& kin, const Eigen::Vector3d& F,

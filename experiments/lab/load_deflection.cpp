@@ -54,6 +54,10 @@ double displacement(const Direction& d, const Pose& pose, const Pose& pose0) {
 bool follow_curve(const std::shared_ptr<const Manipulator>& manipulator, const RedundancySet& set,
                   const Direction& dir, bool quick, Progress* progress, Curve* c, std::string* why) {
   const Pose pose0 = set.equilibrium.shape->pose;
+  if (!set.equilibrium.analysis.has_compliance) {  // the sets are picked with one; checked, not assumed
+    *why = "set " + set.name + " has no compliance at its unloaded equilibrium";
+    return false;
+  }
   c->compliance = dir.unit.dot(set.equilibrium.analysis.compliance * dir.unit);
   c->ends.push_back(set.equilibrium);
   c->step_events.push_back("");

@@ -69,7 +69,7 @@ RedundancySets compute_redundancy_sets(const Model& model, Progress* progress) {
     if (progress) progress->tick();
     if (!s.stiffness) continue;
     const EquilibriumAnalysis a = analyze_inverse_point(problem, s.y);
-    if (!a.stable || !(a.compliance(0, 0) > 0) || !(a.compliance(1, 1) > 0)) continue;
+    if (!a.stable || !a.has_compliance || !(a.compliance(0, 0) > 0) || !(a.compliance(1, 1) > 0)) continue;
     stable.push_back({s.y, -std::log(a.compliance(0, 0)), -std::log(a.compliance(1, 1))});
   }
   if (progress) progress->finish();
@@ -119,7 +119,7 @@ RedundancySets compute_redundancy_sets(const Model& model, Progress* progress) {
       set.inputs = problem.inputs_of(y);
       set.equilibrium = round_trip(problem, y, *newton, /*require_stable=*/true);
       const ForwardResult& r = set.equilibrium;
-      if (!r.report.converged() || !r.has_equilibrium() || !r.analysis.stiffness) {
+      if (!r.report.converged() || !r.has_equilibrium() || !r.analysis.stiffness || !r.analysis.has_compliance) {
         failures << " sample " << order[tries].second << ": " << to_string(r.report.status) << " ("
                  << r.report.message << ");";
         continue;

@@ -65,7 +65,7 @@ Point from_forward(const std::string& kind, const ForwardResult& r, const Pose& 
   p.limb_order = limb_order(r.inputs);
   if (r.shape) p.bending = signs(r.shape->bending);
   if (r.has_equilibrium()) {
-    p.C = r.analysis.compliance;
+    if (r.analysis.has_compliance) p.C = r.analysis.compliance;  // else NaN: an empty field, not 1/0
     if (r.analysis.stiffness) p.K = *r.analysis.stiffness;
     p.margin = r.analysis.stability_margin;
     p.stable = r.analysis.stable;
@@ -116,7 +116,7 @@ ExperimentOutcome run_variable_stiffness(const ExperimentConfig& config) {
     const ForwardEquilibrium forward = problem.forward_at(p.inputs);
     p.bending = signs(describe_equilibrium(forward, problem.forward_state_of(s.y)).bending);
     p.K = *a.stiffness;
-    p.C = a.compliance;
+    p.C = a.compliance;  // defined: a stiffness implies a compliance
     p.margin = a.stability_margin;
     p.stable = true;
   });
@@ -144,6 +144,11 @@ ExperimentOutcome run_variable_stiffness(const ExperimentConfig& config) {
     out.ran = false;
     out.message = std::string("the max-stiffness inverse along x at (0, 0.2, 0) failed: ") +
                   to_string(inverse.report.status) + ": " + inverse.report.message;
+    return out;
+  }
+  if (!inverse.equilibrium.analysis.has_compliance) {  // its objective needs C: checked, not assumed
+    out.ran = false;
+    out.message = "the max-stiffness inverse along x at (0, 0.2, 0) ended where the compliance is not defined";
     return out;
   }
   const Point inverse_point = from_forward("max_stiffness_inverse_x", inverse.equilibrium, pose, FL);

@@ -175,4 +175,22 @@ bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A) {
   return ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2);
 }
 
+int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U) {
+  *U = Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d gram = A * A.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(gram);
+  const Eigen::Vector3d ge = eig.eigenvalues();
+  if (!(ge(2) > 0)) return 0;
+  if (ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2)) return 3;
+  if (!(ge(1) > kStructuredRankRatio * kStructuredRankRatio * ge(2))) return 0;
+  // sigma_3 from the Gram matrix carries its round-off (sqrt(eps) sigma_1):
+  // the unmoved direction's own row says whether it is zero.
+  const Eigen::Vector3d u3 = eig.eigenvectors().col(0);
+  if (!((u3.transpose() * A).norm() <= kStraightRankRatio * std::sqrt(ge(2)))) return 0;
+  U->row(0) = eig.eigenvectors().col(2).transpose();
+  U->row(1) = eig.eigenvectors().col(1).transpose();
+  U->row(2) = u3.transpose();
+  return 2;
+}
+
 }  // namespace ppcm

@@ -112,25 +112,43 @@ namespace {
 // One limb's tip-held problem at a shift s: the LDL^T of H - s I, X = (H -
 // s I)^-1 A^T and M = A X. The number of eigenvalues of Z^T H Z below s
 // (Z orthonormal, so Z^T (H - s I) Z = Z^T H Z - s I) is
-//   neg(H - s I) + pos(M) - 3.
+//   neg(H - s I) + pos(M) - rank(A).
+// A straight strip without axial joints has rank(A) = 2: A is then taken
+// with its rows rotated and its last row (the strip's rigid direction)
+// zero, so that M's last row and column are zero and its leading 2 x 2
+// block is the reduced problem's.
 struct LimbPencil {
   const Eigen::Matrix<double, 3, Eigen::Dynamic>* A = nullptr;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> A_rotated;  // U A, last row zeroed (rank 2 only)
+  int rank = 3;
   SemiseparableMatrix H;
   SemiseparableLdlt ldlt;
   Eigen::Matrix<double, Eigen::Dynamic, 3> X;
   Eigen::Matrix3d M;
-  Eigen::Vector3d M_eigenvalues;
+  Eigen::Vector3d M_eigenvalues;  // of M's leading rank x rank block (the rest 0)
   double scale = 0;  // ||H||_F: bounds every eigenvalue
   double shift = 0;  // of the last successful evaluate
   int count = 0;     // eigenvalues of Z^T H Z below shift
+  bool definite_at_zero = false;  // the count at shift 0 was 0: no eigenvalue below 0
 
   bool evaluate(double s) {
     if (!tip_held_solve(H, *A, s, &ldlt, &X, &M)) return false;
-    M_eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
+    M_eigenvalues.setZero();
+    if (rank == 3)
+      M_eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
+    else
+      M_eigenvalues.head<2>() = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(M.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly).eigenvalues();
     if (!M_eigenvalues.allFinite()) return false;
-    count = ldlt.negative_pivots() + static_cast<int>((M_eigenvalues.array() > 0).count()) - 3;
+    count = ldlt.negative_pivots() + static_cast<int>((M_eigenvalues.head(rank).array() > 0).count()) - rank;
     shift = s;
     return count >= 0;
+  }
+  // M^-1 v on the rows A has (the rest 0).
+  Eigen::Vector3d solve_M(const Eigen::Vector3d& v) const {
+    if (rank == 3) return M.partialPivLu().solve(v);
+    Eigen::Vector3d out = Eigen::Vector3d::Zero();
+    out.head<2>() = M.topLeftCorner<2, 2>().partialPivLu().solve(v.head<2>());
+    return out;
   }
   // A shift where the factor is round-off is moved a little (bisection and
   // certification only need some shift near s).
@@ -169,7 +187,7 @@ bool smallest_tip_held_eigenvalue(LimbPencil& p, double lo, double hi, int c_hi,
         for (int k = 0; k < 60; ++k) {
           y = x;
           p.ldlt.solve_in_place(y);
-          const Eigen::Vector3d mu = p.M.partialPivLu().solve(*p.A * y);  // M is indefinite here
+          const Eigen::Vector3d mu = p.solve_M(*p.A * y);  // M is indefinite here
           y.noalias() -= p.X * mu;  // now A y = 0
           x = y / y.norm();
           rho = p.rayleigh(x, Hy);
@@ -209,41 +227,78 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
   problem.size_data(&d, false);
   problem.evaluate_constraints(x, nullptr, d);
 
-  Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);  // W = I
-  std::array<bool, kNumLimbs> held_definite{};  // no tip-held eigenvalue below 0
+  Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);
+  // Platform directions a straight limb forbids (fixed-size: no allocation).
+  Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kNumLimbs, 3> locked_rows(0, 3);
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs[j];
-    p.A = &d.A_theta[j];
-    if (!structured_rank_ok(d.A_theta[j])) return false;
+    Eigen::Matrix3d U;
+    p.rank = structured_rank(d.A_theta[j], &U);
+    if (p.rank == 0) return false;
+    Eigen::Matrix3d A_pose = d.A_pose[j];
+    if (p.rank == 3) {
+      p.A = &d.A_theta[j];
+    } else {
+      p.A_rotated.noalias() = U * d.A_theta[j];
+      p.A_rotated.row(2).setZero();  // |u_3^T A| <= 1e-12 |A|: the dense paths' rank 2 too
+      p.A = &p.A_rotated;
+      A_pose = U * d.A_pose[j];
+      locked_rows.conservativeResize(locked_rows.rows() + 1, 3);
+      locked_rows.bottomRows<1>() = A_pose.row(2);
+    }
     limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), problem.chain(j).passive_stiffness, 1.0, &p.H);
     p.ldlt.resize(np, p.H.rank());
     p.X.resize(np, 3);
     p.scale = p.H.frobenius_norm();
     if (!(p.scale > 0) || !p.evaluate(0.0)) return false;
-    held_definite[j] = p.count == 0;
+    p.definite_at_zero = p.count == 0;
     // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
     // its energy is dw^T A_pose^T M^-1 A_pose dw.
-    if (!(p.M_eigenvalues.cwiseAbs().minCoeff() > kRankTolerance * p.M_eigenvalues.cwiseAbs().maxCoeff())) return false;
-    S += d.A_pose[j].transpose() * p.M.partialPivLu().solve(d.A_pose[j]);  // indefinite for an unstable limb
+    const auto M_ev = p.M_eigenvalues.head(p.rank).cwiseAbs();
+    if (!(M_ev.minCoeff() > kRankTolerance * M_ev.maxCoeff())) return false;
+    Eigen::Matrix3d M_inv_A_pose;
+    for (int c = 0; c < 3; ++c) M_inv_A_pose.col(c) = p.solve_M(A_pose.col(c));
+    S += A_pose.transpose() * M_inv_A_pose;  // indefinite for an unstable limb
   }
+  // Admissible platform directions W: those every limb can follow (the
+  // dense reference's, from the same rows and tolerance).
+  using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3> W = Eigen::Matrix3d::Identity();
+  bool wrenches_unique = true;
+  if (locked_rows.rows() > 0) {
+    Eigen::JacobiSVD<decltype(locked_rows)> svd(locked_rows, Eigen::ComputeFullV);
+    svd.setThreshold(kRankTolerance);
+    const int rank = static_cast<int>(svd.rank());
+    W = svd.matrixV().rightCols(3 - rank);
+    wrenches_unique = rank == locked_rows.rows();
+  }
+  const int dw = static_cast<int>(W.cols());
   S = 0.5 * (S + S.transpose()).eval();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(S);
-  const Eigen::Vector3d ev = eig.eigenvalues();
-  double margin = ev(0);
+  const SmallMatrix S_W = W.transpose() * S * W;
+  Eigen::SelfAdjointEigenSolver<SmallMatrix> eig;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> ev;
+  double margin = std::numeric_limits<double>::infinity();  // no platform motion: the limbs' alone
+  if (dw > 0) {
+    eig.compute(S_W);
+    ev = eig.eigenvalues();
+    margin = ev(0);
+  }
 
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs[j];
     // Neutral where an eigenvalue lies within tau of 0: tau >= 1e-10 max|eigenvalue|,
     // so outside [-tau, tau] the dense test (1e-10 relative) says regular too.
     const double tau = kRankTolerance * p.scale, floor = 1e-14 * p.scale;
-    const double t = std::max(margin, 2 * tau);
+    // (Where the platform cannot move, the margin is the limbs' alone: from
+    // above every eigenvalue, ||H||_F.)
+    const double t = std::isfinite(margin) ? std::max(margin, 2 * tau) : 1.01 * p.scale;
     if (!p.evaluate_near(t, floor)) return false;
     if (p.count == 0) continue;  // every eigenvalue >= t: neither neutral nor the margin
     // The bisection starts at 0 where no tip-held eigenvalue lies below it
     // (the count at 0 is known), not at -||H||: 37 factorisations instead
     // of 41 per analysis at n = 20.
     double lowest = 0;
-    const double lo = held_definite[j] ? 0.0 : -1.01 * p.scale;
+    const double lo = p.definite_at_zero ? 0.0 : -1.01 * p.scale;
     if (!smallest_tip_held_eigenvalue(p, lo, p.shift, p.count, floor, &lowest)) return false;
     margin = std::min(margin, lowest);
     if (lowest <= tau) {
@@ -256,14 +311,16 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     }
   }
 
-  out->platform_freedom = 3;
-  out->wrenches_unique = true;
+  out->platform_freedom = dw;
+  out->wrenches_unique = wrenches_unique;
   out->stability_margin = margin;
   out->stable = margin > 0;
-  if (ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
-    out->compliance = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  // No admissible platform motion: the strips hold it rigidly, C = 0.
+  out->has_compliance = dw == 0;
+  if (dw > 0 && ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
+    out->compliance = W * eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose() * W.transpose();
     out->has_compliance = true;
-    out->stiffness = S;
+    if (dw == 3) out->stiffness = W * S_W * W.transpose();
   }
   out->structured = true;
   return true;

@@ -295,26 +295,29 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
       kept_rows.row(q) = M.row(held.held[kept[q]]);
       kept_gap = std::max(kept_gap, std::abs(held.to_limit[kept[q]]));
     }
-    const Eigen::MatrixXd N_test = kept.size() == held.held.size() ? N : null_space_of(kept_rows);
+    // The free directions' curvature, taken once: the optimality test uses
+    // its least eigenvalue where every held input counts, the escape its vector.
+    const bool test_in_free = kept.size() == held.held.size();
+    const Eigen::MatrixXd N_test = test_in_free ? N : null_space_of(kept_rows);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig;
+    if (N.cols() > 0) free_eig.compute(N.transpose() * H_L * N);
     Eigen::Vector3d escape = Eigen::Vector3d::Zero();
     bool optimum = true;
     if (N_test.cols() > 0) {
       const Eigen::MatrixXd H_test = N_test.transpose() * H_L * N_test;
       const Eigen::VectorXd b = H_test.ldlt().solve(-N_test.transpose() * g);
+      const double least =
+          test_in_free ? free_eig.eigenvalues()(0)
+                       : Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H_test, Eigen::EigenvaluesOnly).eigenvalues()(0);
       // (1e-6: above the differenced Hessian's error, ~1e-7 of its scale.)
-      optimum = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H_test, Eigen::EigenvaluesOnly).eigenvalues()(0) >
-                    1e-6 * h_scale &&
-                0.5 * b.dot(H_test * b) <= 1e-12 * std::abs(f) + 1e-300;
+      optimum = least > 1e-6 * h_scale && 0.5 * b.dot(H_test * b) <= 1e-12 * std::abs(f) + 1e-300;
     }
-    if (N.cols() > 0) {
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig(N.transpose() * H_L * N);
-      if (free_eig.eigenvalues()(0) < -1e-8 * h_scale) {
-        escape = (N * free_eig.eigenvectors().col(0)).normalized();
-        if (escape.dot(g) > 0) escape = -escape;
-        // Not out through a limit that an input is at (within 1e-3).
-        for (int i = 0; i < 6; ++i)
-          if (leaves_through_limit(problem, u, i, M.row(i).dot(escape))) escape.setZero();
-      }
+    if (N.cols() > 0 && free_eig.eigenvalues()(0) < -1e-8 * h_scale) {
+      escape = (N * free_eig.eigenvectors().col(0)).normalized();
+      if (escape.dot(g) > 0) escape = -escape;
+      // Not out through a limit that an input is at (within 1e-3).
+      for (int i = 0; i < 6; ++i)
+        if (leaves_through_limit(problem, u, i, M.row(i).dot(escape))) escape.setZero();
     }
     if (!kept.empty()) optimum = optimum && kept_gap <= 1e-11;
     if (optimum) {

@@ -103,4 +103,15 @@ bool tip_held_solve(const SemiseparableMatrix& H, const Eigen::Matrix<double, 3,
 constexpr double kStructuredRankRatio = 1e-6;
 bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A);
 
+// The rank of A as the structured analysis takes it, with a rotation U
+// (orthogonal 3 x 3) of its rows: 3 where structured_rank_ok; 2 where one
+// direction of the tip is not moved by any joint to round-off (a straight
+// strip without axial joints: nothing moves its tip along it), the other
+// two clearly (sigma_2 / sigma_1 > kStructuredRankRatio). U's last row is
+// then that direction, |u_3^T A| <= kStraightRankRatio |A| (far below the
+// dense paths' 1e-10, so that both call the rank 2), and the caller takes
+// U A with its last row zeroed. 0 otherwise: the dense paths decide.
+constexpr double kStraightRankRatio = 1e-12;
+int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U);
+
 }  // namespace ppcm

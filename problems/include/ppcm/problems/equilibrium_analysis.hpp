@@ -23,16 +23,22 @@
 //    margin's limb eigenvalues come from counting them below a shift
 //    (the same formula on H - s I), bisection and inverse iteration on the
 //    KKT system, certified by two counts to 1e-10 |margin| + 1e-14 ||H_j||_F.
+//    A straight strip without axial joints (the home configuration) has a
+//    closure of rank 2: no joint moves its tip along it. Its rows are then
+//    rotated so that the third, that direction, is zero (structured_rank),
+//    the formulas take the other two (- 2 instead of - 3), and the direction
+//    locks the platform's motions along it, from which W is taken as the
+//    dense path takes it.
 //  - dense (the reference): QR of A_theta_j, null-space bases, dense reduced
 //    Hessians and their eigendecompositions; O(n^3).
 // The structured path falls back to the dense one (EquilibriumAnalysis::
 // structured = false) where its shortcuts are not valid: a limb whose
-// A_theta_j is rank-deficient or nearly so (sigma_min / sigma_max <= 1e-6:
-// straight inextensible strips, e.g. the home configuration, where W has
-// fewer than 3 columns and the wrenches are not unique), a pivot of H_j at
-// shift 0 that is round-off (see SemiseparableLdlt::factorize), a singular
-// 3x3 A_j H_j^-1 A_j^T, or a tip-held block with an eigenvalue within
-// 1e-10 ||H_j||_F of zero (neutral: the dense code's own test decides).
+// A_theta_j is nearly rank-deficient (sigma_min / sigma_max <= 1e-6, but
+// its least direction's row not round-off: a nearly straight strip) or of
+// rank 1, a pivot of H_j at shift 0 that is round-off (see
+// SemiseparableLdlt::factorize), a singular A_j H_j^-1 A_j^T on the rows
+// kept, or a tip-held block with an eigenvalue within 1e-10 ||H_j||_F of
+// zero (neutral: the dense code's own test decides).
 #pragma once
 
 #include <optional>
