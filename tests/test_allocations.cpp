@@ -1,27 +1,33 @@
 // No heap allocation inside a Newton iteration: every allocation of a
 // forward solve happens when it is set up (workspaces sized once), so two
 // solves of the same problem that take different numbers of iterations
-// allocate exactly as often. Counted by replacing the global operator new
-// in this test executable.
+// allocate exactly as often. Counted by replacing malloc and realloc in
+// this test executable: Eigen takes its buffers from malloc directly (its
+// aligned_malloc), the standard library through operator new, which calls
+// malloc; glibc's own entry points do the allocating.
 #include <atomic>
 #include <cstdlib>
-#include <new>
 
 #include <gtest/gtest.h>
 
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 
 namespace {
 std::atomic<long> allocations{0};
 }  // namespace
 
-void* operator new(std::size_t size) {
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+extern "C" void* malloc(std::size_t size) {
   ++allocations;
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
+  return __libc_malloc(size);
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+extern "C" void* realloc(void* p, std::size_t size) {
+  ++allocations;
+  return __libc_realloc(p, size);
+}
 
 namespace ppcm {
 namespace {
@@ -39,9 +45,12 @@ TEST(Allocations, NoneInsideANewtonIteration) {
     for (int i = 0; i < x.size(); ++i) x(i) += scale * (0.1 + std::abs(x(i))) * std::sin(2.3 * i + 1.0);
     return x;
   };
-  for (const std::string name : {"newton", "newton-dense"}) {
-    SCOPED_TRACE(name);
-    auto backend = make_forward_backend(name);
+  // The structured backend only: the dense reference (newton-dense) takes
+  // its n x n matrices as temporaries, as a reference may.
+  {
+    auto backend = make_forward_backend("newton");
+    Eigen::VectorXd warm = start(1e-3);
+    ASSERT_TRUE(backend->solve(problem, &warm).converged());  // sizes the backend's workspace
     long counts[2];
     int iterations[2];
     int k = 0;
@@ -86,10 +95,38 @@ TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
     ASSERT_GT(rep.iterations, 0);
   }
   EXPECT_EQ(counts[0], counts[1]);
-  // 5 today: newton_solve's four vectors and the history. A workspace
-  // rebuilt per solve would add at least 10 (ForwardData's 6 buffers, the
-  // 3 limbs' response matrices, the state copy).
-  EXPECT_LE(counts[1], 8) << "allocations in a repeated solve";
+  // 9 today: newton_solve's four vectors, the history, the report's
+  // strings and its copy to the caller. A workspace rebuilt per solve would
+  // add at least 10 (ForwardData's 6 buffers, the 3 limbs' response
+  // matrices, the state copy).
+  EXPECT_LE(counts[1], 12) << "allocations in a repeated solve";
+}
+
+// The O(n) analysis keeps its buffers per thread: once they fit, a call
+// allocates only O(1) set-up (the energy form's problem object), as often at
+// n = 200 as at n = 20, in a bent state and in the straight home state
+// (closures of rank 2).
+TEST(Allocations, ARepeatedAnalysisAllocatesAsOftenAtEveryN) {
+  for (const bool straight : {false, true}) {
+    SCOPED_TRACE(straight ? "straight home" : "bent");
+    long counts[2];
+    int k = 0;
+    for (const int n : {20, 200}) {
+      Model m = default_model();
+      m.discretization.segments = n;
+      const Inputs u = straight ? straight_configuration(m).inputs
+                                : (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
+      const ForwardResult ref = solve_forward(m, u, Wrench::Zero(), {});
+      ASSERT_TRUE(ref.report.converged()) << ref.report.message;
+      const ForwardEquilibrium problem(m, u, Wrench::Zero());
+      ASSERT_TRUE(analyze_forward_state(problem, ref.state).structured);  // sizes the buffers
+      const long before = allocations.load();
+      const EquilibriumAnalysis a = analyze_forward_state(problem, ref.state);
+      counts[k++] = allocations.load() - before;
+      ASSERT_TRUE(a.structured);
+    }
+    EXPECT_EQ(counts[0], counts[1]);
+  }
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 // The O(n) equilibrium analysis (chain_hessian.hpp) against the dense
 // reference at forward equilibria of the default model: every working mode
 // (stable and unstable ones) at several inputs and loads, n = 10, 20, 40,
-// inextensible and with axial compliance; and the straight home state, where
-// the structured path must fall back to the dense one.
+// inextensible and with axial compliance; and the straight home state
+// (closures of rank 2), which it takes too.
 #include <cmath>
 #include <iostream>
 
@@ -84,7 +84,10 @@ TEST(StructuredAnalysis, EqualsTheDenseOneOnEveryModeOfTheDefaultModel) {
 // The straight home state (each limb's closure of rank 2) takes the O(n)
 // path too and answers as the dense reference: at n = 600 the dense one
 // took about 1 s and 0.2 GB per call, and every inverse from home asked it.
-// Tolerances as EqualsTheDenseOneOnEveryModeOfTheDefaultModel's.
+// The margin to 1e-9 relative (the structured one is certified to 1e-10
+// |margin| + 1e-14 ||H||_F, here about 1e-12 relative; the dense one carries
+// a few eps ||H||), C to 1e-8 relative (both solve the same well-posed
+// Schur complement; cond ~ 1e3).
 TEST(StructuredAnalysis, StraightHomeTakesTheStructuredPath) {
   const Model m = default_model();
   const StraightConfiguration home = straight_configuration(m);

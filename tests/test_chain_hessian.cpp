@@ -4,6 +4,7 @@
 // the dense one at arbitrary bent points of the energy form (the analysis'
 // formulas hold at any (x, lambda), not only at equilibria; equilibria are
 // in test_analysis_structured.cpp, which needs the solvers).
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -208,39 +209,57 @@ TEST(ChainHessian, StructuredAnalysisEqualsTheDenseOneAtBentPoints) {
   EXPECT_GT(unstable, 3);
 }
 
-// Straight inextensible strips (the home configuration): no joint moves a
-// tip along its strip, each limb's closure has rank 2 and forbids the
-// platform a direction. The structured analysis takes the rank-2 rows and
-// the dense reference's admissible platform motions; both must agree with
-// the tip wrenches zero (home) and with arbitrary ones (geometric terms,
-// tension or compression along the strips: the formulas hold at any lambda).
+// Straight inextensible strips: no joint moves a tip along its strip, so
+// that limb's closure has rank 2 and forbids the platform a direction.
+// The structured analysis takes the rank-2 rows and the dense reference's
+// admissible platform motions. Every choice of straight limbs (the others
+// bent), at the home inputs (parallel strips) and with the bases turned
+// (psi: strips at different angles), with the tip wrenches zero and
+// arbitrary (tension or compression along the strips: the formulas hold at
+// any lambda), so that the platform keeps 2, 1 or no freedom.
 TEST(ChainHessian, StraightStripsTakeTheStructuredAnalysisAsTheDenseOne) {
   int unstable = 0;
-  for (int n : {10, 20, 60}) {
+  std::array<int, 4> freedoms{};  // cases per platform freedom
+  for (int n : {10, 40}) {
     Model m = default_model();
     m.discretization = {n, false};
     const StraightConfiguration home = straight_configuration(m);
-    const EnergyEquilibrium e(m, home.inputs, Wrench::Zero());
-    VectorXd x = VectorXd::Zero(e.layout().size());
-    x.tail<3>() = home.pose;
     std::mt19937 rng(7);
     std::normal_distribution<double> N(0.0, 1.0);
-    for (double force : {0.0, 3.0, 30.0, 100.0, 300.0}) {
-      SCOPED_TRACE("n " + std::to_string(n) + " force " + std::to_string(force));
-      // Forces of about `force` N (beyond the strips' buckling loads at the
-      // largest), moments of a tenth of that in N m.
-      Eigen::Matrix<double, 9, 1> lambda;
-      for (int i = 0; i < 9; ++i) lambda(i) = force * N(rng) * (i % 3 == 2 ? 0.1 : 1.0);
-      const EquilibriumAnalysis s = analyze_equilibrium(e, x, lambda);
-      const EquilibriumAnalysis dn = analyze_equilibrium(e, x, lambda, AnalysisMethod::kDense);
-      EXPECT_TRUE(s.structured);
-      EXPECT_LT(dn.platform_freedom, 3);  // the case this test is about
-      const double scale = e.chain(0).passive_stiffness.maxCoeff() * std::sqrt(double(n));
-      expect_same_analysis(s, dn, scale, 1e-8);
-      EXPECT_EQ(s.has_compliance, dn.has_compliance);
-      unstable += !dn.stable;
+    for (bool turned : {false, true}) {
+      Inputs u = home.inputs;
+      if (turned) u(1) += 0.3, u(3) -= 0.2, u(5) += 0.5;
+      const EnergyEquilibrium e(m, u, Wrench::Zero());
+      const int np = e.layout().np;
+      for (int straight = 1; straight < 8; ++straight) {  // bit j: limb j straight
+        for (double force : {0.0, 3.0, 100.0}) {
+          SCOPED_TRACE("n " + std::to_string(n) + " turned " + std::to_string(turned) + " straight limbs " +
+                       std::to_string(straight) + " force " + std::to_string(force));
+          VectorXd x = VectorXd::Zero(e.layout().size());
+          x.tail<3>() = home.pose;
+          for (int j = 0; j < kNumLimbs; ++j)
+            if (!(straight >> j & 1))  // bent by 0.4 rad in all, as a sine along the strip
+              for (int i = 0; i < np; ++i) x(j * np + i) = 0.4 / np * std::sin(3.0 * (i + 0.5) / np + j);
+          // Forces of about `force` N (beyond the strips' buckling loads at
+          // the largest), moments of a tenth of that in N m.
+          Eigen::Matrix<double, 9, 1> lambda;
+          for (int i = 0; i < 9; ++i) lambda(i) = force * N(rng) * (i % 3 == 2 ? 0.1 : 1.0);
+          const EquilibriumAnalysis s = analyze_equilibrium(e, x, lambda);
+          const EquilibriumAnalysis dn = analyze_equilibrium(e, x, lambda, AnalysisMethod::kDense);
+          EXPECT_TRUE(s.structured);
+          ASSERT_LT(dn.platform_freedom, 3);  // the case this test is about
+          const double scale = e.chain(0).passive_stiffness.maxCoeff() * std::sqrt(double(n));
+          expect_same_analysis(s, dn, scale, 1e-8);
+          EXPECT_EQ(s.has_compliance, dn.has_compliance);
+          ++freedoms[dn.platform_freedom];
+          unstable += !dn.stable;
+        }
+      }
     }
   }
+  EXPECT_GT(freedoms[0], 0);  // all three straight and turned: the platform is held rigidly
+  EXPECT_GT(freedoms[1], 0);
+  EXPECT_GT(freedoms[2], 0);
   EXPECT_GT(unstable, 0);  // compressed straight strips buckle: the unstable side is covered
 }
 

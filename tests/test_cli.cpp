@@ -360,11 +360,12 @@ TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
 }
 
 TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
-  // 5 ms: far less than the seeded search (~25 ms) needs. The modes found
-  // so far come with the answer, unless the hard stop answers first (no
-  // modes): on a loaded machine the analysis of an equilibrium can outlast
-  // the 10 % of the limit left to it.
-  const Outcome m = run("modes " + kMirror + " --time-limit 0.005 --json");
+  // 1 ms: far less than the seeded search needs (~6 ms on the development
+  // machine; 5 ms, the limit here before, came to be enough on a quiet
+  // one). The modes found so far come with the answer, unless the hard stop
+  // answers first (no modes): on a loaded machine the analysis of an
+  // equilibrium can outlast the 10 % of the limit left to it.
+  const Outcome m = run("modes " + kMirror + " --time-limit 0.001 --json");
   EXPECT_EQ(m.code, 1) << m.err;
   const auto jm = nlohmann::json::parse(m.out);
   EXPECT_EQ(jm["status"], "time_limit");

@@ -35,8 +35,16 @@ Eigen::MatrixXd SemiseparableMatrix::dense() const {
 double SemiseparableMatrix::frobenius_norm() const {
   // sum_{i>k} (u_i . w_k)^2 = sum_i u_i^T (sum_{k<i} w_k w_k^T) u_i.
   const int n = size(), r = rank();
-  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(r, r);
   double off = 0.0;
+  if (r == 1) {  // every limb Hessian: scalars, no temporaries (the analysis allocates nothing)
+    double q = 0.0;
+    for (int i = 0; i < n; ++i) {
+      off += lower_u(0, i) * lower_u(0, i) * q;
+      q += lower_w(0, i) * lower_w(0, i);
+    }
+    return std::sqrt(diagonal.squaredNorm() + 2 * std::max(off, 0.0));
+  }
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(r, r);
   for (int i = 0; i < n; ++i) {
     off += lower_u.col(i).dot(Q * lower_u.col(i));
     Q += lower_w.col(i) * lower_w.col(i).transpose();
@@ -186,7 +194,9 @@ int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Ma
   // sigma_3 from the Gram matrix carries its round-off (sqrt(eps) sigma_1):
   // the unmoved direction's own row says whether it is zero.
   const Eigen::Vector3d u3 = eig.eigenvectors().col(0);
-  if (!((u3.transpose() * A).norm() <= kStraightRankRatio * std::sqrt(ge(2)))) return 0;
+  double row_squared = 0.0;  // |u_3^T A|^2, without a temporary (the analysis allocates nothing)
+  for (int i = 0; i < A.cols(); ++i) row_squared += std::pow(u3.dot(A.col(i)), 2);
+  if (!(std::sqrt(row_squared) <= kStraightRankRatio * std::sqrt(ge(2)))) return 0;
   U->row(0) = eig.eigenvectors().col(2).transpose();
   U->row(1) = eig.eigenvectors().col(1).transpose();
   U->row(2) = u3.transpose();

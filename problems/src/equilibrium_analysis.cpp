@@ -130,6 +130,7 @@ struct LimbPencil {
   double shift = 0;  // of the last successful evaluate
   int count = 0;     // eigenvalues of Z^T H Z below shift
   bool definite_at_zero = false;  // the count at shift 0 was 0: no eigenvalue below 0
+  Eigen::VectorXd x, y, Hy;       // the inverse iteration's vectors
 
   bool evaluate(double s) {
     if (!tip_held_solve(H, *A, s, &ldlt, &X, &M)) return false;
@@ -181,7 +182,8 @@ bool smallest_tip_held_eigenvalue(LimbPencil& p, double lo, double hi, int c_hi,
     if (!polished && c_hi == 1 && hi - lo <= 1e-3 * (std::abs(lo) + std::abs(hi)) + 1e3 * floor) {
       polished = true;  // once: if it fails, bisection goes on
       if (p.evaluate(lo)) {
-        Eigen::VectorXd x(n), y(n), Hy(n);
+        Eigen::VectorXd &x = p.x, &y = p.y, &Hy = p.Hy;  // the pencil's: no allocation once sized
+        x.resize(n), y.resize(n), Hy.resize(n);
         for (int i = 0; i < n; ++i) x(i) = 1.0 + 0.5 * std::sin(1.7 * i + 0.3);
         double rho = hi, previous = std::numeric_limits<double>::infinity();
         for (int k = 0; k < 60; ++k) {
@@ -311,6 +313,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     }
   }
 
+  if (!std::isfinite(margin)) return false;  // no eigenvalue found at all: not a margin to report
   out->platform_freedom = dw;
   out->wrenches_unique = wrenches_unique;
   out->stability_margin = margin;

@@ -108,8 +108,10 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
     const auto Jp = d.kin[j].spatial_jacobian.rightCols(np);
     if (residual) {
       residual->segment<3>(L.closure_row(j)) = d.closure[j];
-      residual->segment(L.joint_row(j), np) =
-          chain.passive_stiffness.cwiseProduct(x.segment(L.theta(j), np)) - Jp.transpose() * F;
+      // In two statements: as one expression the product took a temporary
+      // (a heap allocation per limb and evaluation).
+      residual->segment(L.joint_row(j), np) = chain.passive_stiffness.cwiseProduct(x.segment(L.theta(j), np));
+      residual->segment(L.joint_row(j), np).noalias() -= Jp.transpose() * F;
     }
     if (jacobian || input_jacobian) {
       const int m = chain.num_joints();

@@ -66,7 +66,9 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
   for (int j = 0; j < kNumLimbs; ++j) {
     const auto& Y = ws_.response[j];
     dx->segment<3>(L.wrench(j)) = ws_.z.segment<3>(3 * j);
-    dx->segment(L.theta(j), np).noalias() = Y.leftCols<3>() * ws_.z.segment<3>(3 * j) - Y.col(3);
+    // In two statements: as one expression the product took a temporary.
+    dx->segment(L.theta(j), np) = -Y.col(3);
+    dx->segment(L.theta(j), np).noalias() += Y.leftCols<3>() * ws_.z.segment<3>(3 * j);
   }
   dx->segment<3>(L.pose()) = ws_.z.segment<3>(9);
   return true;

@@ -299,12 +299,13 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
     // its least eigenvalue where every held input counts, the escape its vector.
     const bool test_in_free = kept.size() == held.held.size();
     const Eigen::MatrixXd N_test = test_in_free ? N : null_space_of(kept_rows);
+    const Eigen::MatrixXd H_free = N.transpose() * H_L * N;
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> free_eig;
-    if (N.cols() > 0) free_eig.compute(N.transpose() * H_L * N);
+    if (N.cols() > 0) free_eig.compute(H_free);
     Eigen::Vector3d escape = Eigen::Vector3d::Zero();
     bool optimum = true;
     if (N_test.cols() > 0) {
-      const Eigen::MatrixXd H_test = N_test.transpose() * H_L * N_test;
+      const Eigen::MatrixXd H_test = test_in_free ? H_free : Eigen::MatrixXd(N_test.transpose() * H_L * N_test);
       const Eigen::VectorXd b = H_test.ldlt().solve(-N_test.transpose() * g);
       const double least =
           test_in_free ? free_eig.eigenvalues()(0)
