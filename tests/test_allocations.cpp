@@ -18,6 +18,13 @@ namespace {
 std::atomic<long> allocations{0};
 }  // namespace
 
+// AddressSanitizer (CI's sanitized build) has its own malloc and free: a
+// block from glibc's would reach its free. There the counts are skipped;
+// the Release build counts.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kCountsAllocations = false;
+#else
+constexpr bool kCountsAllocations = true;
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
 extern "C" void* malloc(std::size_t size) {
@@ -28,11 +35,13 @@ extern "C" void* realloc(void* p, std::size_t size) {
   ++allocations;
   return __libc_realloc(p, size);
 }
+#endif
 
 namespace ppcm {
 namespace {
 
 TEST(Allocations, NoneInsideANewtonIteration) {
+  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
   const Model m = default_model();
   const Inputs u = (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
   const Wrench load(1, -2, 0.05);
@@ -72,6 +81,7 @@ TEST(Allocations, NoneInsideANewtonIteration) {
 // a solve allocates only its O(1) bookkeeping (the iteration's vectors, the
 // report's history), as often at n = 80 as at n = 10.
 TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
+  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
   long counts[2];
   int k = 0;
   for (const int n : {10, 80}) {
@@ -107,6 +117,7 @@ TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
 // n = 200 as at n = 20, in a bent state and in the straight home state
 // (closures of rank 2).
 TEST(Allocations, ARepeatedAnalysisAllocatesAsOftenAtEveryN) {
+  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
   for (const bool straight : {false, true}) {
     SCOPED_TRACE(straight ? "straight home" : "bent");
     long counts[2];
