@@ -131,7 +131,8 @@ add_executable(ppcm_path_tests test_path.cpp)
 target_link_libraries(ppcm_path_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_path_tests DISCOVERY_TIMEOUT 60)
 
-# No heap allocation inside a Newton iteration (a counting operator new).
+# No heap allocation inside a Newton iteration, nor growing with n in a
+# repeated solve or analysis (a counting malloc; skipped under sanitizers).
 add_executable(ppcm_allocation_tests test_allocations.cpp)
 target_link_libraries(ppcm_allocation_tests PRIVATE ppcm::solvers GTest::gtest_main)
 gtest_discover_tests(ppcm_allocation_tests DISCOVERY_TIMEOUT 60)

@@ -18,10 +18,17 @@ namespace {
 std::atomic<long> allocations{0};
 }  // namespace
 
-// AddressSanitizer (CI's sanitized build) has its own malloc and free: a
-// block from glibc's would reach its free. There the counts are skipped;
-// the Release build counts.
-#if defined(__SANITIZE_ADDRESS__)
+// A sanitizer (CI's sanitized build: AddressSanitizer) has its own malloc
+// and free: a block from glibc's would reach its free. There the counts are
+// skipped; the Release build counts. (GCC defines __SANITIZE_*; Clang
+// answers __has_feature.)
+#if !defined(__has_feature)
+#define PPCM_HAS_FEATURE(x) 0
+#else
+#define PPCM_HAS_FEATURE(x) __has_feature(x)
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__) || PPCM_HAS_FEATURE(address_sanitizer) || \
+    PPCM_HAS_FEATURE(thread_sanitizer) || PPCM_HAS_FEATURE(memory_sanitizer)
 constexpr bool kCountsAllocations = false;
 #else
 constexpr bool kCountsAllocations = true;
@@ -41,7 +48,7 @@ namespace ppcm {
 namespace {
 
 TEST(Allocations, NoneInsideANewtonIteration) {
-  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
+  if (!kCountsAllocations) GTEST_SKIP() << "a sanitizer replaces malloc";
   const Model m = default_model();
   const Inputs u = (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
   const Wrench load(1, -2, 0.05);
@@ -81,7 +88,7 @@ TEST(Allocations, NoneInsideANewtonIteration) {
 // a solve allocates only its O(1) bookkeeping (the iteration's vectors, the
 // report's history), as often at n = 80 as at n = 10.
 TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
-  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
+  if (!kCountsAllocations) GTEST_SKIP() << "a sanitizer replaces malloc";
   long counts[2];
   int k = 0;
   for (const int n : {10, 80}) {
@@ -112,12 +119,12 @@ TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
   EXPECT_LE(counts[1], 12) << "allocations in a repeated solve";
 }
 
-// The O(n) analysis keeps its buffers per thread: once they fit, a call
-// allocates only O(1) set-up (the energy form's problem object), as often at
-// n = 200 as at n = 20, in a bent state and in the straight home state
+// The O(n) analysis keeps its buffers per thread: once they fit (the same
+// n as the thread's last call), a call allocates only O(1) set-up (7 times
+// today), as often at n = 200 as at n = 20, in a bent state and in the straight home state
 // (closures of rank 2).
 TEST(Allocations, ARepeatedAnalysisAllocatesAsOftenAtEveryN) {
-  if (!kCountsAllocations) GTEST_SKIP() << "AddressSanitizer replaces malloc";
+  if (!kCountsAllocations) GTEST_SKIP() << "a sanitizer replaces malloc";
   for (const bool straight : {false, true}) {
     SCOPED_TRACE(straight ? "straight home" : "bent");
     long counts[2];

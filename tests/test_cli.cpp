@@ -360,12 +360,13 @@ TEST(Cli, ANearlySymmetricTargetIsSymmetrisedAndSaysSo) {
 }
 
 TEST(Cli, TimeLimitsEndModesAndPathWithWhatWasFound) {
-  // 1 ms: far less than the seeded search needs (~6 ms on the development
-  // machine; 5 ms, the limit here before, came to be enough on a quiet
-  // one). The modes found so far come with the answer, unless the hard stop
-  // answers first (no modes): on a loaded machine the analysis of an
-  // equilibrium can outlast the 10 % of the limit left to it.
-  const Outcome m = run("modes " + kMirror + " --time-limit 0.001 --json");
+  // 2 ms: a third of what the seeded search needs (about 6 ms on the
+  // development machine, where 5 ms, the limit here before, was sometimes
+  // enough). The modes found so far come with the answer (2 of them in
+  // about half the runs here), unless the hard stop answers first (no
+  // modes): on a loaded machine the analysis of an equilibrium can outlast
+  // the 10 % of the limit left to it.
+  const Outcome m = run("modes " + kMirror + " --time-limit 0.002 --json");
   EXPECT_EQ(m.code, 1) << m.err;
   const auto jm = nlohmann::json::parse(m.out);
   EXPECT_EQ(jm["status"], "time_limit");

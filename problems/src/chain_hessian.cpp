@@ -36,10 +36,10 @@ double SemiseparableMatrix::frobenius_norm() const {
   // sum_{i>k} (u_i . w_k)^2 = sum_i u_i^T (sum_{k<i} w_k w_k^T) u_i.
   const int n = size(), r = rank();
   double off = 0.0;
-  if (r == 1) {  // every limb Hessian: scalars, no temporaries (the analysis allocates nothing)
+  if (r == 1) {  // every limb Hessian: scalars, no temporaries (no allocation per joint)
     double q = 0.0;
     for (int i = 0; i < n; ++i) {
-      off += lower_u(0, i) * lower_u(0, i) * q;
+      off += lower_u(0, i) * (q * lower_u(0, i));  // as u^T (Q u) below
       q += lower_w(0, i) * lower_w(0, i);
     }
     return std::sqrt(diagonal.squaredNorm() + 2 * std::max(off, 0.0));
@@ -194,7 +194,7 @@ int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Ma
   // sigma_3 from the Gram matrix carries its round-off (sqrt(eps) sigma_1):
   // the unmoved direction's own row says whether it is zero.
   const Eigen::Vector3d u3 = eig.eigenvectors().col(0);
-  double row_squared = 0.0;  // |u_3^T A|^2, without a temporary (the analysis allocates nothing)
+  double row_squared = 0.0;  // |u_3^T A|^2, without an O(n) temporary
   for (int i = 0; i < A.cols(); ++i) row_squared += std::pow(u3.dot(A.col(i)), 2);
   if (!(std::sqrt(row_squared) <= kStraightRankRatio * std::sqrt(ge(2)))) return 0;
   U->row(0) = eig.eigenvectors().col(2).transpose();

@@ -305,7 +305,8 @@ double newton_in_chart(const InverseEquilibrium& problem, const InverseObjective
     Eigen::Vector3d escape = Eigen::Vector3d::Zero();
     bool optimum = true;
     if (N_test.cols() > 0) {
-      const Eigen::MatrixXd H_test = test_in_free ? H_free : Eigen::MatrixXd(N_test.transpose() * H_L * N_test);
+      const Eigen::MatrixXd H_kept = test_in_free ? Eigen::MatrixXd() : Eigen::MatrixXd(N_test.transpose() * H_L * N_test);
+      const Eigen::MatrixXd& H_test = test_in_free ? H_free : H_kept;
       const Eigen::VectorXd b = H_test.ldlt().solve(-N_test.transpose() * g);
       const double least =
           test_in_free ? free_eig.eigenvalues()(0)
