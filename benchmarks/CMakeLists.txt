@@ -40,6 +40,8 @@ target_link_libraries(ppcm_stiffness_benchmarks PRIVATE ppcm::solvers benchmark:
 # against the dense reference).
 add_executable(ppcm_analysis_benchmarks analysis_benchmarks.cpp)
 target_link_libraries(ppcm_analysis_benchmarks PRIVATE ppcm::solvers benchmark::benchmark)
+# The energy descent's header is private to the newton backend.
+target_include_directories(ppcm_analysis_benchmarks PRIVATE ${PROJECT_SOURCE_DIR}/solvers/newton)
 
 # A fresh process's first solve against the same solve in steady state.
 add_executable(ppcm_first_solve first_solve.cpp)

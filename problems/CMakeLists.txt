@@ -14,5 +14,7 @@ ppcm_add_library(ppcm_problems problems include
   src/equilibrium_shape.cpp
   src/wrench_chart.cpp
   src/chain_hessian.cpp
+  src/limb_pencil.cpp
+  src/reduced_energy_hessian.cpp
 )
 target_link_libraries(ppcm_problems PUBLIC ppcm::core)

@@ -36,7 +36,7 @@ add_dependencies(ppcm_cli_tests ppcm)
 gtest_discover_tests(ppcm_cli_tests DISCOVERY_TIMEOUT 60)
 
 # The derivatives problems/ hands to the backends, against finite differences.
-add_executable(ppcm_problem_tests test_problem_jacobians.cpp test_chain_hessian.cpp)
+add_executable(ppcm_problem_tests test_problem_jacobians.cpp test_chain_hessian.cpp test_reduced_energy_hessian.cpp)
 target_link_libraries(ppcm_problem_tests PRIVATE ppcm::problems GTest::gtest_main)
 gtest_discover_tests(ppcm_problem_tests DISCOVERY_TIMEOUT 60)
 

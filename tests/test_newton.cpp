@@ -1,7 +1,9 @@
 // The Newton iteration itself: quadratic convergence (it needs K_J), the
 // structured elimination against the dense reference, the singular straight
 // configuration, and option checking.
+#include <array>
 #include <cmath>
+#include <iostream>
 
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -9,6 +11,11 @@
 #include <gtest/gtest.h>
 
 #include "arrowhead_solve.hpp"  // solvers/newton: the structured step's block elimination
+#include "energy_descent.hpp"   // solvers/newton: the saddle escape of the Newton backends
+#include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
+#include "ppcm/problems/start_guess.hpp"
+#include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/equilibrated_solve.hpp"
 #include "ppcm/problems/forward_residual.hpp"
 #include "ppcm/solvers/dense_newton_system.hpp"
@@ -251,6 +258,101 @@ TEST(ArrowheadSolve, BackwardErrorIsTheComponentwiseOne) {
   ArrowheadSolve::Vector x = b;
   x(3) = NAN;
   EXPECT_TRUE(std::isnan(ArrowheadSolve::componentwise_backward_error(A, b, x)));
+}
+
+}  // namespace
+}  // namespace ppcm
+
+namespace ppcm {
+namespace {
+
+// The energy descent's O(n) step against its dense reference, from where
+// plain Newton fails: the strips clamped at a guessed pose (Newton stalls
+// there, see `ppcm forward --guess-pose`), and the straight column past
+// its sway buckling load (a saddle: zero gradient, negative curvature).
+TEST(EnergyDescent, TheStructuredStepReachesTheDenseStepsMinimum) {
+  for (int n : {20, 60}) {
+    SCOPED_TRACE("n " + std::to_string(n));
+    Model m = default_model();
+    m.discretization.segments = n;
+    Inputs u;
+    u << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2;
+    const ForwardEquilibrium problem(m, u, Wrench::Zero());
+    const Eigen::VectorXd start = guess_state(problem, Pose(0, 0.2, 0));
+    Eigen::VectorXd xs = start, xd = start;
+    const EnergyDescentOutcome s = energy_descent(problem, &xs, 200);
+    const EnergyDescentOutcome d = energy_descent(problem, &xd, 200, {}, AnalysisMethod::kDense);
+    EXPECT_TRUE(s.reached_minimum) << s.message;
+    std::cout << "[descent] n = " << n << ": " << s.message << "; dense: " << d.message << "\n";
+    EXPECT_TRUE(d.reached_minimum) << d.message;
+    EXPECT_EQ(s.dense_steps, 0);
+    EXPECT_EQ(d.dense_steps, d.iterations + 1);  // the last: the check that ends it
+    // The same minimum: where every curvature is above the floor both take
+    // the same Newton step, and the descent's last steps are of that kind.
+    // Its end is within the gradient tolerance (1e-7 N m) of the minimum:
+    // the poses agree to about that over the stiffness (~1 N m/rad).
+    const ForwardLayout& L = problem.layout();
+    EXPECT_LE((xs.segment<3>(L.pose()) - xd.segment<3>(L.pose())).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_NEAR(s.energy, d.energy, 1e-12 * std::abs(d.energy) + 1e-13);
+    // And a minimum indeed: Newton from there converges to a stable equilibrium.
+    auto newton = make_forward_backend("newton");
+    ASSERT_TRUE(newton->solve(problem, &xs).converged());
+    EXPECT_TRUE(analyze_forward_state(problem, xs).stable);
+  }
+}
+
+TEST(EnergyDescent, LeavesTheSaddleOfABuckledColumnAlongItsCriticalMode) {
+  for (int n : {20, 60}) {
+    SCOPED_TRACE("n " + std::to_string(n));
+    Model m = default_model();
+    m.discretization.segments = n;
+    const StraightConfiguration home = straight_configuration(m);
+    // 15 N down: past the three strips' sway buckling load (10.2 N), so
+    // that the straight state is an equilibrium but a saddle.
+    const ForwardEquilibrium problem(m, home.inputs, Wrench(0, -15, 0));
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * problem.layout().np + 3);
+    z.tail<3>() = home.pose;
+    const Eigen::VectorXd straight = forward_state(problem, z, Multipliers::Zero());
+    // Near the saddle (the joints swayed a little): a gradient and negative
+    // curvature, where the structured step is shifted and the dense one
+    // mirrors the negative eigenvalue. Both descend to the same side.
+    const int np = problem.layout().np;
+    for (int j = 0; j < kNumLimbs; ++j)
+      for (int i = 0; i < np; ++i) z(j * np + i) = 2e-3 / np * std::cos(M_PI * (i + 0.5) / np);
+    Eigen::VectorXd near = forward_state(problem, z, Multipliers::Zero());
+    std::array<Eigen::VectorXd, 2> ends;
+    std::array<double, 2> energies{};
+    for (int k = 0; k < 2; ++k) {
+      ends[k] = near;
+      const EnergyDescentOutcome out = energy_descent(problem, &ends[k], 200, {}, k == 0 ? AnalysisMethod::kAutomatic : AnalysisMethod::kDense);
+      std::cout << "[descent] n = " << n << (k ? ", dense" : "") << ", near the saddle: " << out.message << "\n";
+      EXPECT_TRUE(out.reached_minimum) << out.message;
+      // The strips are nearly straight here (a few mrad): the structured
+      // step must still apply (its graded M_j and P, see reduced_energy_hessian.cpp).
+      if (k == 0) EXPECT_EQ(out.dense_steps, 0);
+      energies[k] = out.energy;
+    }
+    EXPECT_LE((ends[0].segment<3>(problem.layout().pose()) - ends[1].segment<3>(problem.layout().pose())).lpNorm<Eigen::Infinity>(), 1e-6);
+    EXPECT_NEAR(energies[0], energies[1], 1e-12 * std::abs(energies[1]));
+    for (AnalysisMethod method : {AnalysisMethod::kAutomatic, AnalysisMethod::kDense}) {
+      Eigen::VectorXd x = straight;
+      const EnergyDescentOutcome out = energy_descent(problem, &x, 200, {}, method);
+      EXPECT_TRUE(out.reached_minimum) << out.message;
+      std::cout << "[descent] n = " << n << (method == AnalysisMethod::kDense ? ", dense: " : ": ") << out.message << "\n";
+      EXPECT_NE(out.message.find("left a saddle"), std::string::npos) << out.message;
+      if (method == AnalysisMethod::kAutomatic) EXPECT_EQ(out.dense_steps, 0);
+      // Below the straight state's energy (the load's work, 15 N times the
+      // sag, outweighs the bending energy of the sway).
+      // The straight state's energy is the load's potential alone, 15 N
+      // times the platform's height (V = -f . pose with f = (0, -15, 0)).
+      EXPECT_LT(out.energy, 15.0 * home.pose(1));
+      auto newton = make_forward_backend("newton");
+      ASSERT_TRUE(newton->solve(problem, &x).converged());
+      const EquilibriumAnalysis a = analyze_forward_state(problem, x);
+      EXPECT_TRUE(a.stable);
+      EXPECT_GT(std::abs(x(problem.layout().pose())), 1e-3);  // swayed sideways [m]
+    }
+  }
 }
 
 }  // namespace

@@ -183,7 +183,7 @@ bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A) {
   return ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2);
 }
 
-int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U) {
+int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U, double straight_ratio) {
   *U = Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d gram = A * A.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(gram);
@@ -196,7 +196,7 @@ int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Ma
   const Eigen::Vector3d u3 = eig.eigenvectors().col(0);
   double row_squared = 0.0;  // |u_3^T A|^2, without an O(n) temporary
   for (int i = 0; i < A.cols(); ++i) row_squared += std::pow(u3.dot(A.col(i)), 2);
-  if (!(std::sqrt(row_squared) <= kStraightRankRatio * std::sqrt(ge(2)))) return 0;
+  if (!(std::sqrt(row_squared) <= straight_ratio * std::sqrt(ge(2)))) return 0;
   U->row(0) = eig.eigenvectors().col(2).transpose();
   U->row(1) = eig.eigenvectors().col(1).transpose();
   U->row(2) = u3.transpose();

@@ -1,6 +1,7 @@
 #include "ppcm/problems/equilibrium_analysis.hpp"
 
 #include "ppcm/problems/chain_hessian.hpp"
+#include "ppcm/problems/limb_pencil.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 
 #include <algorithm>
@@ -109,62 +110,6 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
 
 namespace {
 
-// One limb's tip-held problem at a shift s: the LDL^T of H - s I, X = (H -
-// s I)^-1 A^T and M = A X. The number of eigenvalues of Z^T H Z below s
-// (Z orthonormal, so Z^T (H - s I) Z = Z^T H Z - s I) is
-//   neg(H - s I) + pos(M) - rank(A).
-// A straight strip without axial joints has rank(A) = 2: A is then taken
-// with its rows rotated and its last row (the strip's rigid direction)
-// zero, so that M's last row and column are zero and its leading 2 x 2
-// block is the reduced problem's.
-struct LimbPencil {
-  const Eigen::Matrix<double, 3, Eigen::Dynamic>* A = nullptr;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> A_rotated;  // U A, last row zeroed (rank 2 only)
-  int rank = 3;
-  SemiseparableMatrix H;
-  SemiseparableLdlt ldlt;
-  Eigen::Matrix<double, Eigen::Dynamic, 3> X;
-  Eigen::Matrix3d M;
-  Eigen::Vector3d M_eigenvalues;  // of M's leading rank x rank block (the rest 0)
-  double scale = 0;  // ||H||_F: bounds every eigenvalue
-  double shift = 0;  // of the last successful evaluate
-  int count = 0;     // eigenvalues of Z^T H Z below shift
-  bool definite_at_zero = false;  // the count at shift 0 was 0: no eigenvalue below 0
-  Eigen::VectorXd x, y, Hy;       // the inverse iteration's vectors
-
-  bool evaluate(double s) {
-    if (!tip_held_solve(H, *A, s, &ldlt, &X, &M)) return false;
-    M_eigenvalues.setZero();
-    if (rank == 3)
-      M_eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(M, Eigen::EigenvaluesOnly).eigenvalues();
-    else
-      M_eigenvalues.head<2>() = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(M.topLeftCorner<2, 2>(), Eigen::EigenvaluesOnly).eigenvalues();
-    if (!M_eigenvalues.allFinite()) return false;
-    count = ldlt.negative_pivots() + static_cast<int>((M_eigenvalues.head(rank).array() > 0).count()) - rank;
-    shift = s;
-    return count >= 0;
-  }
-  // M^-1 v on the rows A has (the rest 0).
-  Eigen::Vector3d solve_M(const Eigen::Vector3d& v) const {
-    if (rank == 3) return M.partialPivLu().solve(v);
-    Eigen::Vector3d out = Eigen::Vector3d::Zero();
-    out.head<2>() = M.topLeftCorner<2, 2>().partialPivLu().solve(v.head<2>());
-    return out;
-  }
-  // A shift where the factor is round-off is moved a little (bisection and
-  // certification only need some shift near s).
-  bool evaluate_near(double s, double step) {
-    for (int k = 0; k < 4; ++k)
-      if (evaluate(s + k * step)) return true;
-    return false;
-  }
-  // Rayleigh quotient of x (in null(A)) under H.
-  double rayleigh(const Eigen::VectorXd& x, Eigen::VectorXd& Hx) const {
-    H.multiply(x, Hx);
-    return x.dot(Hx) / x.squaredNorm();
-  }
-};
-
 // The smallest eigenvalue of Z^T H Z, known to lie in (lo, hi] (count(lo) =
 // 0, count(hi) = c_hi >= 1), to the tolerance 1e-10 |lambda| + floor (floor
 // ~ 1e-14 ||H||_F: with axial springs ||H|| is 1e7 times the eigenvalues that
@@ -231,49 +176,29 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
 
   Eigen::Matrix3d S = problem.hessian_pose_block(x, lambda);
   // Platform directions a straight limb forbids (fixed-size: no allocation).
-  Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kNumLimbs, 3> locked_rows(0, 3);
+  LockedRows locked_rows(0, 3);
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs[j];
-    Eigen::Matrix3d U;
-    p.rank = structured_rank(d.A_theta[j], &U);
-    if (p.rank == 0) return false;
-    Eigen::Matrix3d A_pose = d.A_pose[j];
-    if (p.rank == 3) {
-      p.A = &d.A_theta[j];
-    } else {
-      p.A_rotated.noalias() = U * d.A_theta[j];
-      p.A_rotated.row(2).setZero();  // |u_3^T A| <= 1e-12 |A|: the dense paths' rank 2 too
-      p.A = &p.A_rotated;
-      A_pose = U * d.A_pose[j];
+    if (!p.prepare(problem, j, d, lambda.segment<3>(3 * j))) return false;
+    if (p.rank == 2) {
       locked_rows.conservativeResize(locked_rows.rows() + 1, 3);
-      locked_rows.bottomRows<1>() = A_pose.row(2);
+      locked_rows.bottomRows<1>() = p.locked_row();
     }
-    limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), problem.chain(j).passive_stiffness, 1.0, &p.H);
-    p.ldlt.resize(np, p.H.rank());
-    p.X.resize(np, 3);
-    p.scale = p.H.frobenius_norm();
-    if (!(p.scale > 0) || !p.evaluate(0.0)) return false;
+    if (!p.evaluate(0.0)) return false;
     p.definite_at_zero = p.count == 0;
     // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
     // its energy is dw^T A_pose^T M^-1 A_pose dw.
     const auto M_ev = p.M_eigenvalues.head(p.rank).cwiseAbs();
     if (!(M_ev.minCoeff() > kRankTolerance * M_ev.maxCoeff())) return false;
     Eigen::Matrix3d M_inv_A_pose;
-    for (int c = 0; c < 3; ++c) M_inv_A_pose.col(c) = p.solve_M(A_pose.col(c));
-    S += A_pose.transpose() * M_inv_A_pose;  // indefinite for an unstable limb
+    for (int c = 0; c < 3; ++c) M_inv_A_pose.col(c) = p.solve_M(p.A_pose.col(c));
+    S += p.A_pose.transpose() * M_inv_A_pose;  // indefinite for an unstable limb
   }
   // Admissible platform directions W: those every limb can follow (the
   // dense reference's, from the same rows and tolerance).
   using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
-  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3> W = Eigen::Matrix3d::Identity();
-  bool wrenches_unique = true;
-  if (locked_rows.rows() > 0) {
-    Eigen::JacobiSVD<decltype(locked_rows)> svd(locked_rows, Eigen::ComputeFullV);
-    svd.setThreshold(kRankTolerance);
-    const int rank = static_cast<int>(svd.rank());
-    W = svd.matrixV().rightCols(3 - rank);
-    wrenches_unique = rank == locked_rows.rows();
-  }
+  PlatformBasis W;
+  const bool wrenches_unique = admissible_platform_directions(locked_rows, kRankTolerance, &W) == locked_rows.rows();
   const int dw = static_cast<int>(W.cols());
   S = 0.5 * (S + S.transpose()).eval();
   const SmallMatrix S_W = W.transpose() * S * W;

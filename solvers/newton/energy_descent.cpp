@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 
 #include "ppcm/problems/energy_equilibrium.hpp"
+#include "ppcm/problems/reduced_energy_hessian.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 
 namespace ppcm {
@@ -43,49 +44,126 @@ struct Manifold {
   }
 };
 
+// One step of the descent from z (on the manifold, with least-squares
+// multipliers lambda and reduced gradient g = grad - A^T lambda).
+struct DescentStep {
+  bool at_minimum = false;  // |g| small and no eigenvalue of Z^T H Z below 0: no step
+  bool saddle = false;      // |g| small but negative curvature: p is the critical mode
+  Eigen::VectorXd p;        // the step, before the trust region
+};
+
+// Dense: Z from a QR of A^T, the eigendecomposition of Z^T H Z, and the
+// modified Newton step with |eigenvalues| (floored); O(n^3).
+void dense_step(const EnergyEquilibrium& energy, const Eigen::VectorXd& z, const Multipliers& lambda,
+                Manifold& manifold, const Eigen::VectorXd& grad, double g_inf, DescentStep* out) {
+  const int N = energy.layout().size();
+  energy.size_data(&manifold.data);  // with the scratch the dense Hessian needs
+  Eigen::MatrixXd H;
+  energy.lagrangian_hessian(z, lambda, 1.0, manifold.data, &H);
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(manifold.A.transpose());
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(N, N);
+  const Eigen::MatrixXd Z = Q.rightCols(N - 9);
+  const Eigen::VectorXd g = Z.transpose() * grad;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Z.transpose() * H * Z);
+  const Eigen::VectorXd& ev = eig.eigenvalues();
+  if (g_inf <= kGradientTolerance && ev.minCoeff() > 0) {
+    out->at_minimum = true;
+    return;
+  }
+  out->saddle = g_inf <= kGradientTolerance;  // and ev.minCoeff() <= 0
+  if (out->saddle) {
+    out->p = Z * eig.eigenvectors().col(0);
+    return;
+  }
+  const Eigen::VectorXd mu = ev.cwiseAbs().cwiseMax(kCurvatureFloor);
+  out->p = -Z * (eig.eigenvectors() * (eig.eigenvectors().transpose() * g).cwiseQuotient(mu));
+}
+
+// Structured (ReducedEnergyHessian, O(n) per factor): where every
+// eigenvalue of Z^T H Z exceeds the floor, the Newton step of the reduced
+// energy (the dense step's there); otherwise the shifted step
+//   p = -Z (Z^T H Z - s I)^-1 Z^T g,  s = lambda_min - max(floor, |lambda_min|),
+// whose smallest curvature max(floor, |lambda_min|) is the dense step's
+// (the others are raised by -s, where the dense step mirrors only the
+// negative ones), and at a saddle the critical mode. False where a factor
+// cannot be trusted: the dense step decides then.
+bool structured_step(ReducedEnergyHessian& reduced, const Eigen::VectorXd& g, double g_inf, DescentStep* out) {
+  const double floor = 1e-14 * reduced.bound();  // the counts' resolution
+  // Where a shift's factor is round-off, one a little lower serves as well
+  // (each is a test "every eigenvalue above s", or a step's shift).
+  const double nudge = -1e-3 * kCurvatureFloor;
+  if (!reduced.factor_near(kCurvatureFloor, nudge)) return false;
+  if (reduced.count() == 0) {  // every eigenvalue above the floor
+    out->at_minimum = g_inf <= kGradientTolerance;
+    if (out->at_minimum) return true;
+    if (!reduced.factor_near(0.0, nudge)) return false;
+    reduced.solve(g, &out->p);
+    out->p = -out->p;
+    return true;
+  }
+  double lo = 0, hi = 0;
+  if (!reduced.bracket_smallest(kCurvatureFloor, 1e-3, floor, &lo, &hi)) return false;
+  if (g_inf <= kGradientTolerance) {
+    if (!reduced.factor_near(0.0, nudge)) return false;
+    if (reduced.count() == 0) {
+      out->at_minimum = true;
+      return true;
+    }
+    double rayleigh = 0;
+    out->saddle = true;
+    return reduced.lowest_mode(lo, floor, &out->p, &rayleigh) && rayleigh < 0;
+  }
+  const double s = lo - std::max(kCurvatureFloor, std::abs(lo));
+  if (!reduced.factor_near(s, nudge) || reduced.count() != 0) return false;
+  reduced.solve(g, &out->p);
+  out->p = -out->p;
+  return true;
+}
+
 }  // namespace
 
 EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations,
-                                    const Deadline& deadline) {
+                                    const Deadline& deadline, AnalysisMethod method) {
   EnergyDescentOutcome out;
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
-  Manifold manifold{energy, energy.make_data(), {}, {}};
-  const int N = energy.layout().size();
+  // Without the m x m scratch (210 MB at n = 5000): only the dense step
+  // needs it, and sizes it.
+  Manifold manifold{energy, {}, {}, {}};
+  energy.size_data(&manifold.data, false);
   Eigen::VectorXd z = energy_variables(problem, *x);
   if (!manifold.restore(&z)) {
     out.message = "the closure cannot be restored from the start";
     return out;
   }
-  Eigen::VectorXd grad;
-  Eigen::MatrixXd H;
+  Eigen::VectorXd grad, g;
   Multipliers lambda = Multipliers::Zero();
+  ReducedEnergyHessian reduced;
   double V = energy.energy(z), radius = 0.1;
   bool at_saddle_tried = false;
   for (out.iterations = 0; out.iterations < max_iterations && !deadline.passed(); ++out.iterations) {
-    // Multipliers, reduced gradient and Hessian at z (on the manifold).
+    // Multipliers and reduced gradient at z (on the manifold): g = grad -
+    // A^T lambda is Z Z^T grad, whatever the basis Z.
     energy.evaluate_constraints(z, nullptr, manifold.data);
     energy.constraint_jacobian(manifold.data, &manifold.A);
     energy.energy_gradient(z, &grad);
     const Eigen::MatrixXd& A = manifold.A;
     lambda = A.transpose().colPivHouseholderQr().solve(grad);
-    energy.lagrangian_hessian(z, lambda, 1.0, manifold.data, &H);
-    Eigen::HouseholderQR<Eigen::MatrixXd> qr(A.transpose());
-    const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(N, N);
-    const Eigen::MatrixXd Z = Q.rightCols(N - 9);
-    const Eigen::VectorXd g = Z.transpose() * grad;
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Z.transpose() * H * Z);
-    const Eigen::VectorXd& ev = eig.eigenvalues();
+    g = grad;
+    g.noalias() -= A.transpose() * lambda;
     const double g_inf = g.lpNorm<Eigen::Infinity>();
-    if (g_inf <= kGradientTolerance && ev.minCoeff() > 0) {
+    DescentStep step;
+    if (!(method == AnalysisMethod::kAutomatic && reduced.prepare(energy, z, lambda, manifold.data) &&
+          structured_step(reduced, g, g_inf, &step))) {
+      step = DescentStep{};
+      dense_step(energy, z, lambda, manifold, grad, g_inf, &step);
+      ++out.dense_steps;
+    }
+    if (step.at_minimum) {
       out.reached_minimum = true;
       break;
     }
-    // The modified Newton step on the reduced energy; at a saddle (no
-    // gradient to speak of) the critical mode instead, both ways.
-    const Eigen::VectorXd mu = ev.cwiseAbs().cwiseMax(kCurvatureFloor);
-    Eigen::VectorXd p = -Z * (eig.eigenvectors() * (eig.eigenvectors().transpose() * g).cwiseQuotient(mu));
-    const bool saddle = g_inf <= kGradientTolerance && ev.minCoeff() <= 0;
-    if (saddle) p = Z * eig.eigenvectors().col(0);
+    Eigen::VectorXd& p = step.p;
+    const bool saddle = step.saddle;
     double size = p.lpNorm<Eigen::Infinity>();
     if (saddle || size > radius) p *= radius / size;
     bool accepted = false;

@@ -15,15 +15,20 @@
 //   - at a saddle (reduced gradient ~ 0, negative curvature) the first step
 //     follows the critical mode, both ways tried.
 // It ends near a minimum (reduced gradient small and reduced Hessian
-// positive definite), where Newton on r converges quadratically. Dense in
-// the joints (O(n^3) per iteration): it runs only when plain Newton fails
-// or ends at a saddle.
+// positive definite), where Newton on r converges quadratically. Each step
+// is O(n) through the reduced Hessian's KKT system
+// (reduced_energy_hessian.hpp), with a shift instead of the mirrored
+// eigenvalues where the curvature is not positive; where that structure
+// does not apply (a nearly straight strip, a round-off pivot) the step is
+// the dense one, an eigendecomposition (O(n^3)). It runs only when plain
+// Newton fails or ends at a saddle.
 #pragma once
 
 #include <string>
 
 #include <Eigen/Core>
 
+#include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/solvers/solve_report.hpp"
 
@@ -32,6 +37,9 @@ namespace ppcm {
 struct EnergyDescentOutcome {
   bool reached_minimum = false;  // reduced gradient below tolerance, reduced Hessian positive definite
   int iterations = 0;
+  // Iterations (the final check included) that took the dense step: where
+  // the structured one does not apply (see energy_descent.cpp).
+  int dense_steps = 0;
   double energy = 0.0;
   std::string message;
 };
@@ -39,8 +47,10 @@ struct EnergyDescentOutcome {
 // From the forward state *x (its joints and pose; the wrenches are
 // recomputed); leaves in *x the end point in the forward layout, with the
 // least-squares tip wrenches.
-// It stops early, where it got to, once `deadline` has passed.
+// It stops early, where it got to, once `deadline` has passed. method
+// kDense takes the dense step throughout (the tests' reference).
 EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::VectorXd* x, int max_iterations,
-                                    const Deadline& deadline = {});
+                                    const Deadline& deadline = {},
+                                    AnalysisMethod method = AnalysisMethod::kAutomatic);
 
 }  // namespace ppcm

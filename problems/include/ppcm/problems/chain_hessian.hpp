@@ -111,7 +111,11 @@ bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A);
 // then that direction, |u_3^T A| <= kStraightRankRatio |A| (far below the
 // dense paths' 1e-10, so that both call the rank 2), and the caller takes
 // U A with its last row zeroed. 0 otherwise: the dense paths decide.
+// straight_ratio replaces 1e-12 for a caller that takes a nearly straight
+// strip as straight (the energy descent, with kStructuredRankRatio: no
+// limb is then left to the dense paths but for a rank below 2).
 constexpr double kStraightRankRatio = 1e-12;
-int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U);
+int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U,
+                    double straight_ratio = kStraightRankRatio);
 
 }  // namespace ppcm
