@@ -177,12 +177,6 @@ bool tip_held_solve(const SemiseparableMatrix& H, const Eigen::Matrix<double, 3,
   return true;
 }
 
-bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A) {
-  const Eigen::Matrix3d gram = A * A.transpose();
-  const Eigen::Vector3d ge = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(gram, Eigen::EigenvaluesOnly).eigenvalues();
-  return ge(0) > kStructuredRankRatio * kStructuredRankRatio * ge(2);
-}
-
 int structured_rank(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, Eigen::Matrix3d* U, double straight_ratio) {
   *U = Eigen::Matrix3d::Identity();
   const Eigen::Matrix3d gram = A * A.transpose();

@@ -47,7 +47,7 @@ void equilibrate(const Eigen::MatrixXd& M, Eigen::VectorXd& D, Eigen::VectorXd& 
 }
 
 // As in the structured equilibrium analysis: a limb whose closure Jacobian
-// nearly loses rank (structured_rank_ok, chain_hessian.hpp), or an
+// nearly loses rank (structured_rank below 3, chain_hessian.hpp), or an
 // eigenvalue of M_j or S below 1e-10 of the largest, leaves the decision to
 // the dense path.
 constexpr double kStructuredRegularity = 1e-10;
@@ -89,7 +89,7 @@ bool solve_kkt_structured(const EnergyEquilibrium& energy, const Eigen::VectorXd
   EnergyData& d = ws.d;
   Eigen::Matrix3d S = energy.hessian_pose_block(x, lambda);
   for (int j = 0; j < kNumLimbs; ++j) {
-    if (!structured_rank_ok(d.A_theta[j])) return false;
+    if (Eigen::Matrix3d U; structured_rank(d.A_theta[j], &U) != 3) return false;
     limb_hessian_generators(d.kin[j], lambda.segment<2>(3 * j), energy.chain(j).passive_stiffness, 1.0, &ws.H[j]);
     ws.ldlt[j].resize(np, ws.H[j].rank());
     Eigen::Matrix3d M;  // X_j = H_j^-1 A_j^T goes into W_theta_j first

@@ -9,6 +9,7 @@ namespace ppcm {
 bool LimbPencil::prepare(const EnergyEquilibrium& problem, int j, const EnergyData& d,
                          const Eigen::Vector3d& lambda_j, double straight_ratio) {
   const int np = problem.layout().np;
+  lu_valid_ = false;
   Eigen::Matrix3d U;
   rank = structured_rank(d.A_theta[j], &U, straight_ratio);
   if (rank == 0) return false;
@@ -29,6 +30,7 @@ bool LimbPencil::prepare(const EnergyEquilibrium& problem, int j, const EnergyDa
 }
 
 bool LimbPencil::evaluate(double s) {
+  lu_valid_ = false;
   if (!tip_held_solve(H, *A, s, &ldlt, &X, &M)) return false;
   M_eigenvalues.setZero();
   if (rank == 3)
@@ -43,9 +45,16 @@ bool LimbPencil::evaluate(double s) {
 }
 
 Eigen::Vector3d LimbPencil::solve_M(const Eigen::Vector3d& v) const {
-  if (rank == 3) return M.partialPivLu().solve(v);
+  if (!lu_valid_) {
+    if (rank == 3)
+      lu3_.compute(M);
+    else
+      lu2_.compute(M.topLeftCorner<2, 2>());
+    lu_valid_ = true;
+  }
+  if (rank == 3) return lu3_.solve(v);
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
-  out.head<2>() = M.topLeftCorner<2, 2>().partialPivLu().solve(v.head<2>());
+  out.head<2>() = lu2_.solve(v.head<2>());
   return out;
 }
 

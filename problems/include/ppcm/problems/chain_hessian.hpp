@@ -94,17 +94,17 @@ class SemiseparableLdlt {
 bool tip_held_solve(const SemiseparableMatrix& H, const Eigen::Matrix<double, 3, Eigen::Dynamic>& A, double shift,
                     SemiseparableLdlt* ldlt, Eigen::Matrix<double, Eigen::Dynamic, 3>* X, Eigen::Matrix3d* M);
 
-// sigma_min(A) / sigma_max(A) > kStructuredRankRatio for a limb's closure
-// Jacobian A (3 x n), from its Gram matrix. Below it (straight strips) the
-// structured paths leave the limb to the dense ones: the ratio is far above
-// the dense paths' rank tolerance (1e-10), so that both agree on the rank
-// (|R_33| / |R_11| >= sigma_3 / sigma_1 for a pivoted QR), and sigma^2 from
-// the Gram matrix is still accurate there.
+// A limb's closure Jacobian A (3 x n) is of full rank for the structured
+// paths where sigma_min(A) / sigma_max(A) > kStructuredRankRatio, from its
+// Gram matrix. Below it (straight strips) they leave the limb to the dense
+// ones unless it is exactly straight (below): the ratio is far above the
+// dense paths' rank tolerance (1e-10), so that both agree on the rank
+// (|R_33| / |R_11| >= sigma_3 / sigma_1 for a pivoted QR), and sigma^2
+// from the Gram matrix is still accurate there.
 constexpr double kStructuredRankRatio = 1e-6;
-bool structured_rank_ok(const Eigen::Matrix<double, 3, Eigen::Dynamic>& A);
 
 // The rank of A as the structured analysis takes it, with a rotation U
-// (orthogonal 3 x 3) of its rows: 3 where structured_rank_ok; 2 where one
+// (orthogonal 3 x 3) of its rows: 3 where of full rank (above); 2 where one
 // direction of the tip is not moved by any joint to round-off (a straight
 // strip without axial joints: nothing moves its tip along it), the other
 // two clearly (sigma_2 / sigma_1 > kStructuredRankRatio). U's last row is

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "ppcm/problems/chain_hessian.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
@@ -37,6 +38,13 @@ struct LimbPencil {
   bool definite_at_zero = false;  // the count at shift 0 was 0: no eigenvalue below 0
   Eigen::VectorXd x, y, Hy;       // the inverse iteration's vectors
 
+ private:
+  mutable bool lu_valid_ = false;  // M's LU below is of the last evaluate's M
+  mutable Eigen::PartialPivLU<Eigen::Matrix3d> lu3_;
+  mutable Eigen::PartialPivLU<Eigen::Matrix2d> lu2_;
+
+ public:
+
   // Limb j at the point of d's last evaluate_constraints, with its tip
   // wrench lambda_j: the rank and rotation of A, the Hessian's generators,
   // the buffers sized (no allocation once they fit). False where A is of
@@ -51,7 +59,9 @@ struct LimbPencil {
   // Factors at shift s and counts; false where the factor is not to be
   // trusted (SemiseparableLdlt::factorize) or M is not finite.
   bool evaluate(double s);
-  // M^-1 v on the rows A has (the rest 0).
+  // M^-1 v on the rows A has (the rest 0). M's LU is taken at the first
+  // call after evaluate and kept for the next ones (not thread-safe: a
+  // pencil is one thread's workspace).
   Eigen::Vector3d solve_M(const Eigen::Vector3d& v) const;
   // A shift where the factor is round-off is moved a little (bisection and
   // certification only need some shift near s).
