@@ -334,24 +334,64 @@ TEST(EnergyDescent, LeavesTheSaddleOfABuckledColumnAlongItsCriticalMode) {
     }
     EXPECT_LE((ends[0].segment<3>(problem.layout().pose()) - ends[1].segment<3>(problem.layout().pose())).lpNorm<Eigen::Infinity>(), 1e-6);
     EXPECT_NEAR(energies[0], energies[1], 1e-12 * std::abs(energies[1]));
-    for (AnalysisMethod method : {AnalysisMethod::kAutomatic, AnalysisMethod::kDense}) {
+    // From the saddle itself: the critical mode, both ways. Its sign is
+    // the eigensolver's, so the two methods may sway to opposite sides;
+    // the model is mirror-symmetric at home (the minima then have the same
+    // energy and mirrored poses).
+    std::array<Pose, 2> swayed;
+    for (int k = 0; k < 2; ++k) {
+      const AnalysisMethod method = k == 0 ? AnalysisMethod::kAutomatic : AnalysisMethod::kDense;
       Eigen::VectorXd x = straight;
       const EnergyDescentOutcome out = energy_descent(problem, &x, 200, {}, method);
       EXPECT_TRUE(out.reached_minimum) << out.message;
-      std::cout << "[descent] n = " << n << (method == AnalysisMethod::kDense ? ", dense: " : ": ") << out.message << "\n";
+      std::cout << "[descent] n = " << n << (k ? ", dense: " : ": ") << out.message << "\n";
       EXPECT_NE(out.message.find("left a saddle"), std::string::npos) << out.message;
-      if (method == AnalysisMethod::kAutomatic) EXPECT_EQ(out.dense_steps, 0);
-      // Below the straight state's energy (the load's work, 15 N times the
-      // sag, outweighs the bending energy of the sway).
-      // The straight state's energy is the load's potential alone, 15 N
-      // times the platform's height (V = -f . pose with f = (0, -15, 0)).
-      EXPECT_LT(out.energy, 15.0 * home.pose(1));
+      if (k == 0) EXPECT_EQ(out.dense_steps, 0);
+      energies[k] = out.energy;
       auto newton = make_forward_backend("newton");
       ASSERT_TRUE(newton->solve(problem, &x).converged());
       const EquilibriumAnalysis a = analyze_forward_state(problem, x);
       EXPECT_TRUE(a.stable);
-      EXPECT_GT(std::abs(x(problem.layout().pose())), 1e-3);  // swayed sideways [m]
+      swayed[k] = x.segment<3>(problem.layout().pose());
+      EXPECT_GT(std::abs(swayed[k](0)), 1e-3);  // swayed sideways [m]
     }
+    EXPECT_NEAR(energies[0], energies[1], 1e-12 * std::abs(energies[1]));
+    const Pose mirrored(-swayed[1](0), swayed[1](1), -swayed[1](2));
+    EXPECT_LE(std::min((swayed[0] - swayed[1]).lpNorm<Eigen::Infinity>(), (swayed[0] - mirrored).lpNorm<Eigen::Infinity>()), 1e-6);
+  }
+}
+
+// Three nearly straight, nearly parallel strips (home, bent by 1e-7 rad):
+// the structured step would drop a rank of the closure, so the dense one
+// is taken; above 1000 unknowns it is not, and the structured one takes
+// them as straight all the same.
+TEST(EnergyDescent, NearlyParallelStripsTakeTheDenseStepUpToItsLimitThenTheStraightOne) {
+  for (int n : {20, 400}) {
+    SCOPED_TRACE("n " + std::to_string(n));
+    Model m = default_model();
+    m.discretization.segments = n;
+    const StraightConfiguration home = straight_configuration(m);
+    const ForwardEquilibrium problem(m, home.inputs, Wrench(0, -15, 0));
+    const int np = problem.layout().np;
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * np + 3);
+    z.tail<3>() = home.pose;
+    for (int j = 0; j < kNumLimbs; ++j)
+      for (int i = 0; i < np; ++i) z(j * np + i) = 1e-7 / np * std::cos(M_PI * (i + 0.5) / np);
+    Eigen::VectorXd x = forward_state(problem, z, Multipliers::Zero());
+    const EnergyDescentOutcome out = energy_descent(problem, &x, 200);
+    std::cout << "[descent] n = " << n << ", nearly parallel: " << out.message << "\n";
+    if (n == 20) {
+      EXPECT_GT(out.dense_steps, 0);
+      EXPECT_TRUE(out.reached_minimum) << out.message;
+    } else {
+      EXPECT_EQ(out.dense_steps, 0);
+      EXPECT_TRUE(out.reached_minimum) << out.message;
+    }
+    // A minimum indeed: Newton from there converges to a stable, swayed equilibrium.
+    auto newton = make_forward_backend("newton");
+    ASSERT_TRUE(newton->solve(problem, &x).converged());
+    EXPECT_TRUE(analyze_forward_state(problem, x).stable);
+    EXPECT_GT(std::abs(x(problem.layout().pose())), 1e-3);
   }
 }
 

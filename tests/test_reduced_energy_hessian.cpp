@@ -56,13 +56,15 @@ DenseReduced dense_reduced(const EnergyEquilibrium& e, const VectorXd& x, const 
 // indefinite shift, the smallest eigenvalue's bracket and mode. `nearby`:
 // the structured problem is a perturbation of this relative size (nearly
 // straight strips taken as straight), so counts are checked only in gaps
-// far wider, solves to about that, and the mode not at all.
-void expect_as_dense(const EnergyEquilibrium& e, const VectorXd& x, const Multipliers& lambda, double nearby = 0) {
+// far wider, solves to about that, and the mode not at all. Returns whether
+// the mode was checked (the smallest eigenvalue separated).
+bool expect_as_dense(const EnergyEquilibrium& e, const VectorXd& x, const Multipliers& lambda, double nearby = 0) {
   const DenseReduced dn = dense_reduced(e, x, lambda);
   EnergyData d = e.make_data();
   e.evaluate_constraints(x, nullptr, d);
   ReducedEnergyHessian R;
-  ASSERT_TRUE(R.prepare(e, x, lambda, d));
+  EXPECT_TRUE(R.prepare(e, x, lambda, d));
+  if (!R.prepare(e, x, lambda, d)) return false;
   const VectorXd& ev = dn.eigenvalues;
   const int m = static_cast<int>(ev.size());
   EXPECT_LE(ev.cwiseAbs().maxCoeff(), R.bound());
@@ -77,7 +79,8 @@ void expect_as_dense(const EnergyEquilibrium& e, const VectorXd& x, const Multip
   for (int i = 0; i < r.size(); ++i) r(i) = N(rng);
   for (const double s : shifts) {
     SCOPED_TRACE("shift " + std::to_string(s));
-    ASSERT_TRUE(R.factor(s));
+    EXPECT_TRUE(R.factor(s));
+    if (!R.factor(s)) continue;
     EXPECT_EQ(R.count(), static_cast<int>((ev.array() < s).count()));
     R.solve(r, &p);
     const MatrixXd shifted = dn.H_reduced - s * MatrixXd::Identity(m, m);
@@ -86,25 +89,35 @@ void expect_as_dense(const EnergyEquilibrium& e, const VectorXd& x, const Multip
     // nearest eigenvalue, with room for the limbs' unpivoted LDL^T.
     const double distance = (ev.array() - s).abs().minCoeff();
     EXPECT_LE((p - p_dense).norm(), (1e-11 + 10 * nearby) * R.bound() / distance * p_dense.norm());
-    EXPECT_LE((dn.A * p).norm(), (1e-10 + 10 * nearby) * dn.A.norm() * p.norm());  // in the closure's null space
+    // In the closure's null space, to the solve's own accuracy (a 1e-11
+    // forward error above, times |A| |p|, with 10x room).
+    EXPECT_LE((dn.A * p).norm(), (1e-10 + 10 * nearby) * dn.A.norm() * p.norm());
   }
   // The smallest eigenvalue and its mode, where it is separated.
   if (nearby == 0 && m >= 2 && ev(1) - ev(0) > 1e-3 * std::abs(ev(0)) + 1e-6 * R.bound()) {
     const double floor = 1e-14 * R.bound();
     double lo = 0, hi = 0, rayleigh = 0;
-    ASSERT_TRUE(R.bracket_smallest(0.5 * (ev(0) + ev(1)), 1e-3, floor, &lo, &hi));
+    const bool bracketed = R.bracket_smallest(0.5 * (ev(0) + ev(1)), 1e-3, floor, &lo, &hi);
+    EXPECT_TRUE(bracketed);
+    if (!bracketed) return false;
     EXPECT_LT(lo, ev(0));
     EXPECT_GE(hi, ev(0));
     EXPECT_LE(hi - lo, 1e-3 * std::abs(ev(0)) + floor);
     VectorXd v;
-    ASSERT_TRUE(R.lowest_mode(lo, floor, &v, &rayleigh));
+    EXPECT_TRUE(R.lowest_mode(lo, floor, &v, &rayleigh));
+    // Inverse iteration stops once the Rayleigh quotient changes by 1e-8
+    // relative; its error is quadratic in the vector's (so the vector is
+    // within about 1e-4 of the mode, and 1 - |v . v0| about 1e-8 of it),
+    // with room for the eigenvalue gap, which may be as small as 1e-3.
     EXPECT_NEAR(rayleigh, ev(0), 1e-8 * R.bound());
     EXPECT_GE(std::abs(v.dot(dn.modes.col(0))), 1 - 1e-6);
+    return true;
   }
+  return false;
 }
 
 TEST(ReducedEnergyHessian, CountsSolvesAndLowestModeAsTheDenseReducedHessian) {
-  int indefinite = 0;
+  int indefinite = 0, modes = 0;
   for (bool axial : {false, true})
     for (int n : {12, 30}) {
       Model m = default_model();
@@ -115,11 +128,12 @@ TEST(ReducedEnergyHessian, CountsSolvesAndLowestModeAsTheDenseReducedHessian) {
           SCOPED_TRACE("axial " + std::to_string(axial) + " n " + std::to_string(n) + " force " +
                        std::to_string(force) + " seed " + std::to_string(seed));
           const BentPoint b = bent_point(e, 0.3, force, seed);
-          expect_as_dense(e, b.x, b.lambda);
+          modes += expect_as_dense(e, b.x, b.lambda);
           indefinite += dense_reduced(e, b.x, b.lambda).eigenvalues(0) < 0;
         }
     }
   EXPECT_GT(indefinite, 0);  // negative curvature, as at a saddle, is covered
+  EXPECT_GT(modes, 10);      // of the 24 points, most with a separated lowest mode
 }
 
 // Straight inextensible strips: rank-2 limbs whose rigid direction locks
@@ -175,6 +189,29 @@ TEST(ReducedEnergyHessian, NearlyStraightStripsAsANearbyProblem) {
     Multipliers lambda;
     for (int i = 0; i < 9; ++i) lambda(i) = force * std::sin(2.1 * i) * (i % 3 == 2 ? 0.1 : 1.0);
     expect_as_dense(e, x, lambda, 1e-6);
+  }
+}
+
+// Nearly straight and nearly parallel (all three, at home): taken as
+// straight their locked rows would depend on each other and the closure
+// lose a rank it has, so prepare() leaves them to the dense step.
+TEST(ReducedEnergyHessian, RefusesNearlyParallelNearlyStraightStrips) {
+  Model m = default_model();
+  m.discretization = {30, false};
+  const StraightConfiguration home = straight_configuration(m);
+  const EnergyEquilibrium e(m, home.inputs, Wrench::Zero());
+  const int np = e.layout().np;
+  for (double bend : {0.0, 1e-7}) {
+    VectorXd x = VectorXd::Zero(e.layout().size());
+    x.tail<3>() = home.pose;
+    for (int j = 0; j < kNumLimbs; ++j)
+      for (int i = 0; i < np; ++i) x(j * np + i) = bend / np * std::sin(3.0 * (i + 0.5) / np + j);
+    EnergyData d = e.make_data();
+    e.evaluate_constraints(x, nullptr, d);
+    Multipliers lambda = Multipliers::Zero();
+    ReducedEnergyHessian R;
+    // Exactly straight: the real closure loses that rank too (a self-stress).
+    EXPECT_EQ(R.prepare(e, x, lambda, d), bend == 0.0) << "bend " << bend;
   }
 }
 

@@ -13,6 +13,8 @@ namespace {
 // As the analysis' rank threshold: a singular value of the locked platform
 // rows below 1e-10 of the largest is taken as zero.
 constexpr double kRankTolerance = 1e-10;
+// How independent the locked rows of nearly straight strips must be (below).
+constexpr double kIndependentRows = 1e-3;
 // M_j and W^T P W are taken as singular (the shift moved) only where an
 // eigenvalue is below 1e-14 of the largest. Both are graded, not nearly
 // singular, next to a nearly straight strip: its tip barely moves along it
@@ -20,30 +22,48 @@ constexpr double kRankTolerance = 1e-10;
 // 3), so M_j has an eigenvalue of about that ratio squared, and M_j^-1
 // puts the strip's axial stiffness into P, beside the platform's soft
 // directions (measured: ratios of 1e-11 a few mrad from a straight column).
-// The counts need only the eigenvalues' signs, and entries with relative
-// errors of a few eps give them for ratios above 1e-14; the descent checks
-// its steps' energy anyway.
+// The soft eigenvalues of P then carry an error of about eps ||P||, i.e.
+// eps (sigma_1 / sigma_3)^2 ||H||: up to 1e-3 ||H|| for a ratio of 1e-6
+// (a review's high-precision check), so that the count at a shift that
+// close to an eigenvalue may be off by one. The descent does not report
+// stability (the analysis does, after Newton), and it keeps a step only
+// where the energy decreases: a wrong count costs it steps, not a wrong
+// answer.
 constexpr double kGradedTolerance = 1e-14;
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
 }  // namespace
 
 bool ReducedEnergyHessian::prepare(const EnergyEquilibrium& problem, const Eigen::VectorXd& z,
-                                   const Multipliers& lambda, const EnergyData& d) {
+                                   const Multipliers& lambda, const EnergyData& d, bool nearly_parallel) {
   problem_ = &problem;
   const int np = problem.layout().np;
   if (np <= 3) return false;
   LockedRows locked(0, 3);
   bound_ = 0;
+  bool nearly_straight = false;
   for (int j = 0; j < kNumLimbs; ++j) {
     LimbPencil& p = limbs_[j];
     if (!p.prepare(problem, j, d, lambda.segment<3>(3 * j), kStructuredRankRatio)) return false;
     if (p.rank == 2) {
       locked.conservativeResize(locked.rows() + 1, 3);
       locked.bottomRows<1>() = p.locked_row();
+      Eigen::Matrix3d U;
+      nearly_straight = nearly_straight || structured_rank(d.A_theta[j], &U) != 2;  // not exactly straight
     }
     bound_ += p.scale;
     y_[j].resize(np);
   }
+  // Nearly straight strips taken as straight whose locked rows (nearly)
+  // depend on each other (nearly parallel strips, as near home) would drop
+  // a rank of the closure that the real problem has, or keep one it has
+  // only by their bend: the null space would gain or turn a dimension, and
+  // the count an eigenvalue. Taking a strip as straight turns its row by up
+  // to 1e-6, so the rows must be independent by far more than that (1e-3
+  // of the largest singular value). Exactly straight strips lose that rank
+  // in the real problem too.
+  if (nearly_straight && !nearly_parallel &&
+      admissible_platform_directions(locked, kIndependentRows, &W_) < locked.rows())
+    return false;
   admissible_platform_directions(locked, kRankTolerance, &W_);
   dw_ = static_cast<int>(W_.cols());
   H_pose_ = problem.hessian_pose_block(z, lambda);

@@ -25,6 +25,12 @@ constexpr double kGradientTolerance = 1e-7;
 // Curvature floor of the modified reduced Hessian [N m/rad]: 1e-6 of a
 // joint's EI/l, so that a flat direction gives a bounded step.
 constexpr double kCurvatureFloor = 1e-6;
+// The dense step (an eigendecomposition of Z^T H Z: O(N^3) time and five
+// N x N matrices) is not taken above this many unknowns: it took 0.12 s a
+// step at N = 483 (n = 160) here, so about 1 s at 1000, and days at
+// n = 5000. Beyond, where the structured step does not apply, the descent
+// stops there and says so.
+constexpr int kDenseStepLimit = 1000;
 
 struct Manifold {
   const EnergyEquilibrium& energy;
@@ -89,14 +95,17 @@ void dense_step(const EnergyEquilibrium& energy, const Eigen::VectorXd& z, const
 // cannot be trusted: the dense step decides then.
 bool structured_step(ReducedEnergyHessian& reduced, const Eigen::VectorXd& g, double g_inf, DescentStep* out) {
   const double floor = 1e-14 * reduced.bound();  // the counts' resolution
-  // Where a shift's factor is round-off, one a little lower serves as well
-  // (each is a test "every eigenvalue above s", or a step's shift).
-  const double nudge = -1e-3 * kCurvatureFloor;
+  // Where a shift's factor is round-off (a pivot within 1e-9 of the terms
+  // it is the difference of, terms that grow with ||H||), a shift moved by
+  // 1e-9 ||H|| serves as well: upwards for a test "every eigenvalue above
+  // s" (a count of 0 there says more), downwards for a step's shift (more
+  // definite).
+  const double nudge = 1e-9 * reduced.bound();
   if (!reduced.factor_near(kCurvatureFloor, nudge)) return false;
   if (reduced.count() == 0) {  // every eigenvalue above the floor
     out->at_minimum = g_inf <= kGradientTolerance;
     if (out->at_minimum) return true;
-    if (!reduced.factor_near(0.0, nudge)) return false;
+    if (!reduced.factor_near(0.0, -nudge)) return false;
     reduced.solve(g, &out->p);
     out->p = -out->p;
     return true;
@@ -114,7 +123,7 @@ bool structured_step(ReducedEnergyHessian& reduced, const Eigen::VectorXd& g, do
     return reduced.lowest_mode(lo, floor, &out->p, &rayleigh) && rayleigh < 0;
   }
   const double s = lo - std::max(kCurvatureFloor, std::abs(lo));
-  if (!reduced.factor_near(s, nudge) || reduced.count() != 0) return false;
+  if (!reduced.factor_near(s, -nudge) || reduced.count() != 0) return false;
   reduced.solve(g, &out->p);
   out->p = -out->p;
   return true;
@@ -139,7 +148,7 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   Multipliers lambda = Multipliers::Zero();
   ReducedEnergyHessian reduced;
   double V = energy.energy(z), radius = 0.1;
-  bool at_saddle_tried = false;
+  bool at_saddle_tried = false, refused = false;
   for (out.iterations = 0; out.iterations < max_iterations && !deadline.passed(); ++out.iterations) {
     // Multipliers and reduced gradient at z (on the manifold): g = grad -
     // A^T lambda is Z Z^T grad, whatever the basis Z.
@@ -152,8 +161,16 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
     g.noalias() -= A.transpose() * lambda;
     const double g_inf = g.lpNorm<Eigen::Infinity>();
     DescentStep step;
-    if (!(method == AnalysisMethod::kAutomatic && reduced.prepare(energy, z, lambda, manifold.data) &&
+    // Above the dense step's limit, nearly parallel nearly straight strips
+    // are taken as straight all the same: a count one too high at worst
+    // (a saddle seen at a minimum: steps refused, not a wrong minimum).
+    const bool large = energy.layout().size() > kDenseStepLimit;
+    if (!(method == AnalysisMethod::kAutomatic && reduced.prepare(energy, z, lambda, manifold.data, large) &&
           structured_step(reduced, g, g_inf, &step))) {
+      if (method == AnalysisMethod::kAutomatic && large) {
+        refused = true;
+        break;
+      }
       step = DescentStep{};
       dense_step(energy, z, lambda, manifold, grad, g_inf, &step);
       ++out.dense_steps;
@@ -193,6 +210,9 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   std::ostringstream os;
   os << (out.reached_minimum ? "energy descent reached a minimum" : "energy descent found no minimum") << " in "
      << out.iterations << " iterations (V = " << V << " J" << (at_saddle_tried ? ", left a saddle" : "") << ")";
+  if (refused)
+    os << ": the O(n) step does not apply there, and the dense one is not taken above " << kDenseStepLimit
+       << " unknowns (" << energy.layout().size() << " here)";
   out.message = os.str();
   return out;
 }

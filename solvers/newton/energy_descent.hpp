@@ -18,10 +18,16 @@
 // positive definite), where Newton on r converges quadratically. Each step
 // is O(n) through the reduced Hessian's KKT system
 // (reduced_energy_hessian.hpp), with a shift instead of the mirrored
-// eigenvalues where the curvature is not positive; where that structure
-// does not apply (a nearly straight strip, a round-off pivot) the step is
-// the dense one, an eigendecomposition (O(n^3)). It runs only when plain
-// Newton fails or ends at a saddle.
+// eigenvalues where the curvature is below the floor. Where that structure
+// does not apply (a closure of rank below 2, 3 passive joints or fewer,
+// nearly parallel nearly straight strips, a pivot that stays round-off or
+// a lowest mode not found) the step is the dense one, an
+// eigendecomposition (O(n^3)), up to 1000 unknowns; beyond, nearly
+// parallel strips are taken as straight all the same, and otherwise the
+// descent stops there and says so. The reduced gradient is grad - A^T lambda
+// (Z Z^T grad) in both: its max-norm, unlike that of Z^T grad, does not
+// depend on the basis. It runs only when plain Newton fails or ends at a
+// saddle.
 #pragma once
 
 #include <string>

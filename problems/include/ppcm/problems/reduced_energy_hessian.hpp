@@ -19,10 +19,12 @@
 // sigma_3 / sigma_1 <= 1e-6 of A_j, where the analysis falls back to its
 // dense reference) is taken as straight: its closure row along the strip
 // bears on the platform alone, as for an exactly straight one. That moves
-// A by at most 1e-6 of |A_j|, so the closure's null space and the reduced
-// Hessian move by about that much: a nearby problem, which a descent step
+// A by at most 1e-6 of |A_j|: a nearby problem, which a descent step
 // tolerates (the closure is restored after each step and its energy
-// checked).
+// checked). Not where the locked rows then depend on each other (nearly
+// parallel strips): the closure would lose a rank the real one has, and
+// prepare() refuses unless asked not to. Next to such strips the counts near an eigenvalue
+// may be off by one (reduced_energy_hessian.cpp: kGradedTolerance).
 //
 // Model / data: the problem and the point are the caller's; this holds the
 // per-limb workspace, sized by prepare() and reused without allocation.
@@ -45,8 +47,12 @@ class ReducedEnergyHessian {
   // (LimbPencil::prepare: neither rank 3 nor a (nearly) straight strip's
   // rank 2) or has no tip-held motion (3 passive joints or fewer): the
   // dense path then.
+  // nearly_parallel: take nearly straight strips as straight even where
+  // their locked rows nearly depend on each other (see above): counts that
+  // may then be one too high (one more eigenvalue below the shift, never
+  // one fewer, in a review's simulations), for a caller with no better way.
   bool prepare(const EnergyEquilibrium& problem, const Eigen::VectorXd& z, const Multipliers& lambda,
-               const EnergyData& d);
+               const EnergyData& d, bool nearly_parallel = false);
 
   // Factors K(s) and counts; false where a limb's factor is not to be
   // trusted, an M_j is singular or W^T P(s) W is within round-off of
