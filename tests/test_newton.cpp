@@ -301,25 +301,42 @@ TEST(EnergyDescent, TheStructuredStepReachesTheDenseStepsMinimum) {
   }
 }
 
+// The default model at home under 15 N down: past the three strips' sway
+// buckling load (10.2 N), so that the straight state is an equilibrium but
+// a saddle.
+Model with_segments(int n) {
+  Model m = default_model();
+  m.discretization.segments = n;
+  return m;
+}
+struct BuckledColumn {
+  explicit BuckledColumn(int n)
+      : model(with_segments(n)), home(straight_configuration(model)), problem(model, home.inputs, Wrench(0, -15, 0)) {}
+  // The forward state with every strip swayed by `sway` rad in all (a half
+  // cosine along it), the pose at home; 0: straight.
+  Eigen::VectorXd swayed(double sway) const {
+    const int np = problem.layout().np;
+    Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * np + 3);
+    z.tail<3>() = home.pose;
+    for (int j = 0; j < kNumLimbs; ++j)
+      for (int i = 0; i < np; ++i) z(j * np + i) = sway / np * std::cos(M_PI * (i + 0.5) / np);
+    return forward_state(problem, z, Multipliers::Zero());
+  }
+  Model model;
+  StraightConfiguration home;
+  ForwardEquilibrium problem;
+};
+
 TEST(EnergyDescent, LeavesTheSaddleOfABuckledColumnAlongItsCriticalMode) {
   for (int n : {20, 60}) {
     SCOPED_TRACE("n " + std::to_string(n));
-    Model m = default_model();
-    m.discretization.segments = n;
-    const StraightConfiguration home = straight_configuration(m);
-    // 15 N down: past the three strips' sway buckling load (10.2 N), so
-    // that the straight state is an equilibrium but a saddle.
-    const ForwardEquilibrium problem(m, home.inputs, Wrench(0, -15, 0));
-    Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * problem.layout().np + 3);
-    z.tail<3>() = home.pose;
-    const Eigen::VectorXd straight = forward_state(problem, z, Multipliers::Zero());
+    const BuckledColumn column(n);
+    const ForwardEquilibrium& problem = column.problem;
+    const Eigen::VectorXd straight = column.swayed(0.0);
     // Near the saddle (the joints swayed a little): a gradient and negative
     // curvature, where the structured step is shifted and the dense one
     // mirrors the negative eigenvalue. Both descend to the same side.
-    const int np = problem.layout().np;
-    for (int j = 0; j < kNumLimbs; ++j)
-      for (int i = 0; i < np; ++i) z(j * np + i) = 2e-3 / np * std::cos(M_PI * (i + 0.5) / np);
-    Eigen::VectorXd near = forward_state(problem, z, Multipliers::Zero());
+    const Eigen::VectorXd near = column.swayed(2e-3);
     std::array<Eigen::VectorXd, 2> ends;
     std::array<double, 2> energies{};
     for (int k = 0; k < 2; ++k) {
@@ -368,16 +385,9 @@ TEST(EnergyDescent, LeavesTheSaddleOfABuckledColumnAlongItsCriticalMode) {
 TEST(EnergyDescent, NearlyParallelStripsTakeTheDenseStepUpToItsLimitThenTheStraightOne) {
   for (int n : {20, 400}) {
     SCOPED_TRACE("n " + std::to_string(n));
-    Model m = default_model();
-    m.discretization.segments = n;
-    const StraightConfiguration home = straight_configuration(m);
-    const ForwardEquilibrium problem(m, home.inputs, Wrench(0, -15, 0));
-    const int np = problem.layout().np;
-    Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * np + 3);
-    z.tail<3>() = home.pose;
-    for (int j = 0; j < kNumLimbs; ++j)
-      for (int i = 0; i < np; ++i) z(j * np + i) = 1e-7 / np * std::cos(M_PI * (i + 0.5) / np);
-    Eigen::VectorXd x = forward_state(problem, z, Multipliers::Zero());
+    const BuckledColumn column(n);
+    const ForwardEquilibrium& problem = column.problem;
+    Eigen::VectorXd x = column.swayed(1e-7);
     const EnergyDescentOutcome out = energy_descent(problem, &x, 200);
     std::cout << "[descent] n = " << n << ", nearly parallel: " << out.message << "\n";
     if (n == 20) {
