@@ -16,5 +16,6 @@ ppcm_add_library(ppcm_problems problems include
   src/chain_hessian.cpp
   src/limb_pencil.cpp
   src/reduced_energy_hessian.cpp
+  src/limb_elimination.cpp
 )
 target_link_libraries(ppcm_problems PUBLIC ppcm::core)

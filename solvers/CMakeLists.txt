@@ -20,7 +20,6 @@ target_link_libraries(ppcm_solver_base PUBLIC ppcm::problems)
 
 ppcm_add_library(ppcm_solver_newton solver_newton newton/include
   newton/structured_forward_system.cpp
-  newton/limb_elimination.cpp
   newton/inverse_newton.cpp
   newton/newton_backends.cpp
   newton/energy_descent.cpp
@@ -47,6 +46,7 @@ ppcm_add_library(ppcm_solvers solvers drive/include
   drive/src/multistart.cpp
   drive/src/modes.cpp
   drive/src/path.cpp
+  drive/src/bordered_factor.cpp
   drive/src/chart_walker.cpp
   drive/src/chart_refinement.cpp
   drive/src/redundancy_sampling.cpp

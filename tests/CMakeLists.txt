@@ -129,6 +129,7 @@ gtest_discover_tests(ppcm_modes_tests DISCOVERY_TIMEOUT 60)
 # points and snaps against fine sweeps.
 add_executable(ppcm_path_tests test_path.cpp)
 target_link_libraries(ppcm_path_tests PRIVATE ppcm::solvers GTest::gtest_main)
+target_include_directories(ppcm_path_tests PRIVATE ${PROJECT_SOURCE_DIR}/solvers/drive/src)
 gtest_discover_tests(ppcm_path_tests DISCOVERY_TIMEOUT 60)
 
 # No heap allocation inside a Newton iteration, nor growing with n in a

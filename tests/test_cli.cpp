@@ -410,13 +410,14 @@ TEST(Cli, EverySolvingCommandAnswersWithinItsTimeLimit) {
   // O(n^3), minutes; it now takes ~70 ms, and under a short limit it answers
   // with the best of the bows it finished, which may be found in time.)
   // Each takes longer without a limit: n = 5000 (the continuation, ~60 ms:
-  // the solver stops itself), a load path at n = 1000 (~10 s: a dense
-  // factor per point, so the hard stop may answer), the global searches (~50 ms and ~90 ms on the
+  // the solver stops itself), a load path of 500 steps at n = 5000 (~3 s,
+  // 6 ms a point; at n = 1000 and 50 steps it took 10 s while its factor was
+  // dense, and now 50 ms), the global searches (~50 ms and ~90 ms on the
   // development machine; they were 0.3 s and 1 s before the O(n)
   // compliance gradient, when their limits here were 0.05 and 0.1 s).
   const std::vector<Case> cases = {
       {"forward --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 5000", 0.01},
-      {"path --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 1000 --to-load 0,-1,0", 0.5},
+      {"path --inputs -0.06,0.3,0,0.1,0.05,-0.2 --segments 5000 --steps 500 --to-load 0,-1,0", 0.5},
       {"inverse --pose 0.01,0.24,0.05 --objective target-stiffness --target-stiffness 800,0,0,0,30000,0,0,0,40", 0.005},
       {"stiffness-range --pose 0.01,0.24,0.05", 0.01},
   };

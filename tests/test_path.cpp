@@ -1,7 +1,8 @@
 // The path tests: pseudo-arclength continuation (follow_path) against
 // independent fine sweeps with plain Newton, the forward solve and the
 // equilibrium analysis; the load derivative it adds against central
-// differences; its options.
+// differences; its O(n) bordered factor against the dense bordered
+// Jacobian; its options.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,8 +13,15 @@
 #include <stdexcept>
 #include <string>
 
+#include <Eigen/LU>
+
+#include "bordered_factor.hpp"  // solvers/drive/src
+#include "energy_points.hpp"
+#include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/problems/reduced_energy_hessian.hpp"
+#include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/path.hpp"
 #include "ppcm/solvers/registry.hpp"
@@ -123,6 +131,121 @@ TEST(PathLoadJacobian, MatchesCentralDifferences) {
   ASSERT_TRUE(p.evaluate(x, &rm, nullptr, d));
   EXPECT_EQ((rp - rm).lpNorm<Eigen::Infinity>(), 0.0);
   EXPECT_EQ(p.load_jacobian(x).lpNorm<Eigen::Infinity>(), 0.0);
+}
+
+// A bent, loaded state off equilibrium (every row live), on a model with
+// or without axial compliance, n = 12.
+struct OffEquilibrium {
+  std::shared_ptr<const Manipulator> m;
+  Inputs u = make_inputs(-0.06, 0.3, 0.0, 0.1, 0.05, -0.2);
+  Wrench F = Wrench(1.0, -2.0, 0.05);
+  VectorXd x;
+  explicit OffEquilibrium(bool axial) {
+    Model model = default_model();
+    model.discretization.segments = 12;
+    model.discretization.axial_compliance = axial;
+    m = make_manipulator(model);
+    ForwardResult eq = start_at(m, u, F);
+    x = eq.state;
+    for (int i = 0; i < x.size(); ++i) x(i) += 1e-3 * (0.1 + std::abs(x(i))) * std::sin(1.7 * i + 0.3);
+  }
+};
+
+TEST(PathInputDerivative, IsTheDenseInputJacobianAlongTheDirection) {
+  const Inputs du = make_inputs(0.3, -1.0, 0.2, 0.5, -0.4, 0.7);
+  for (const bool axial : {false, true}) {
+    const OffEquilibrium s(axial);
+    ForwardEquilibrium p(s.m, s.u, s.F);
+    ForwardData d = p.make_data();
+    Eigen::MatrixXd Ju;
+    VectorXd r;
+    ASSERT_TRUE(p.evaluate_at(s.u, s.x, &r, nullptr, &Ju, d));
+    const VectorXd dense = Ju * du;
+    const VectorXd g = p.input_derivative(s.x, du, d);
+    // The same products summed in another order: round-off of |Ju| |du|
+    // (1.5e-17 of it here; 1e-14 leaves room for other compilers).
+    const double scale = (Ju.cwiseAbs() * du.cwiseAbs()).lpNorm<Eigen::Infinity>();
+    EXPECT_LT((g - dense).lpNorm<Eigen::Infinity>(), 1e-14 * scale) << "axial " << axial;
+    EXPECT_GT(dense.lpNorm<Eigen::Infinity>(), 1e-3 * scale);  // not a vanishing comparison
+  }
+}
+
+// det M's sign as the dense LU has it: det(P) prod sign(U_ii).
+int dense_det_sign(const Eigen::MatrixXd& M) {
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(M);
+  int sign = lu.permutationP().determinant() > 0 ? 1 : -1;
+  for (Eigen::Index i = 0; i < M.rows(); ++i)
+    if (lu.matrixLU()(i, i) < 0) sign = -sign;
+  return sign;
+}
+
+TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
+  const Inputs du = make_inputs(0.3, -1.0, 0.2, 0.5, -0.4, 0.7);
+  const Wrench dF(0.5, -3.0, 0.1);
+  for (const bool axial : {false, true}) {
+    const OffEquilibrium s(axial);
+    ForwardEquilibrium p(s.m, s.u, s.F);
+    ForwardData d = p.make_data();
+    const int N = p.layout().size();
+    Eigen::MatrixXd Jx, Ju;
+    VectorXd r;
+    ASSERT_TRUE(p.evaluate_at(s.u, s.x, &r, &Jx, &Ju, d));
+    const VectorXd g_t = Ju * du + p.load_jacobian(s.x) * dF;
+    // Border rows: the arclength row of a tangent-like direction, its
+    // negative (det M changes sign with it), and dt.
+    VectorXd c(N + 1);
+    for (int i = 0; i <= N; ++i) c(i) = std::cos(0.9 * i + 0.2) / (1.0 + 0.01 * i);
+    VectorXd e_t = VectorXd::Zero(N + 1);
+    e_t(N) = 1.0;
+    const VectorXd rows[3] = {c, -c, e_t};
+    int signs[3] = {0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+      const VectorXd& row = rows[k];
+      Eigen::MatrixXd M(N + 1, N + 1);
+      M.topLeftCorner(N, N) = Jx;
+      M.col(N).head(N) = g_t;
+      M.row(N) = row.transpose();
+      BorderedFactor f;
+      f.compute(p, d, s.x, g_t, row, 1e-12);
+      ASSERT_FALSE(f.singular());
+      EXPECT_EQ(f.det_sign(), dense_det_sign(M)) << "axial " << axial;
+      signs[k] = f.det_sign();
+      VectorXd b(N + 1);
+      for (int i = 0; i <= N; ++i) b(i) = std::sin(1.3 * i + 0.5);
+      const VectorXd y = f.solve(b);
+      ASSERT_TRUE(y.allFinite());
+      // Backward error, row by row (the closure rows ~1 and the axial joint
+      // rows ~1e8 N/m span eight orders): a stable elimination leaves
+      // round-off times a modest growth, 1e-14 here; 1e-12 allows 100x.
+      const VectorXd back = (M * y - b).cwiseAbs();
+      const VectorXd scale = M.cwiseAbs() * y.cwiseAbs() + b.cwiseAbs();
+      EXPECT_LT(back.cwiseQuotient(scale).maxCoeff(), 1e-12) << "axial " << axial;
+      // And the dense LU's joints and (pose, t): they agree to
+      // 1e-13 of their size here (round-off times cond of the equilibrated
+      // M); 1e-10 allows 1000x.
+      const VectorXd yd = M.partialPivLu().solve(b);
+      const int nt = 3 * p.layout().np;
+      EXPECT_LT((y.head(nt) - yd.head(nt)).lpNorm<Eigen::Infinity>(), 1e-10 * yd.head(nt).lpNorm<Eigen::Infinity>());
+      EXPECT_LT((y.tail(4) - yd.tail(4)).lpNorm<Eigen::Infinity>(), 1e-10 * yd.tail(4).lpNorm<Eigen::Infinity>());
+    }
+    EXPECT_EQ(signs[0], -signs[1]);
+  }
+  // Straight, parallel strips at home: the tip wrenches are not determined,
+  // M is singular, and so is the reduced system.
+  auto m = default_manipulator();
+  const StraightConfiguration home = straight_configuration(m->model);
+  ForwardEquilibrium p(m, home.inputs, Wrench::Zero());
+  ForwardData d = p.make_data();
+  const VectorXd x = p.straight_state(home.pose);
+  VectorXd r;
+  ASSERT_TRUE(p.evaluate(x, &r, nullptr, d));
+  const int N = p.layout().size();
+  VectorXd e_t = VectorXd::Zero(N + 1);
+  e_t(N) = 1.0;
+  BorderedFactor f;
+  f.compute(p, d, x, p.input_derivative(x, du, d), e_t, 1e-12);
+  EXPECT_TRUE(f.singular());
+  EXPECT_EQ(f.det_sign(), 0);
 }
 
 TEST(Path, CompressiveRampFindsFoldAndSnaps) {
@@ -238,6 +361,41 @@ TEST(Path, FoldWithoutSnapEndsInLimit) {
   EXPECT_EQ(short_run.events.back().type, PathEventType::kLimit);
   EXPECT_LE(static_cast<int>(short_run.points.size()), opt.max_points);
   EXPECT_EQ(short_run.events.back().t, short_run.points.back().t);
+}
+
+// The critical mode the snap is pushed along, at the fold the path
+// locates: the structured smallest eigenpair (O(n), what the tracer uses)
+// against the dense reduced Hessian's.
+TEST(Path, CriticalModeAtTheFoldIsTheDenseReducedHessians) {
+  auto m = default_manipulator();
+  ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());
+  PathOptions opt;
+  opt.snap = false;
+  opt.snap_solver = "newton";
+  const PathResult r = follow_path(m, start, kFoldInputs, kFoldEndLoad, opt);
+  ASSERT_FALSE(r.events.empty());
+  const PathEvent& fold = r.events[0];
+  ASSERT_EQ(fold.type, PathEventType::kFold);
+  ForwardEquilibrium p(m, fold.inputs, fold.load);
+  const EnergyEquilibrium energy(m, fold.inputs, fold.load);
+  const VectorXd xe = energy_variables(p, fold.state);
+  const Multipliers lambda = tip_multipliers(p, fold.state);
+  const DenseReduced dense = dense_reduced(energy, xe, lambda);
+  EnergyData d = energy.make_data();
+  energy.evaluate_constraints(xe, nullptr, d);
+  ReducedEnergyHessian reduced;
+  ASSERT_TRUE(reduced.prepare(energy, xe, lambda, d));
+  // A fold: the smallest eigenvalue is 0 to the location's accuracy (6e-13
+  // of a bound of 33 here), the next one well apart (0.8).
+  EXPECT_LT(std::abs(dense.eigenvalues(0)), 1e-9 * reduced.bound());
+  EXPECT_GT(dense.eigenvalues(1), 1e-2 * reduced.bound());
+  VectorXd mode;
+  double eigenvalue = 0;
+  ASSERT_TRUE(reduced.smallest_eigenpair(&mode, &eigenvalue));
+  // As in test_reduced_energy_hessian.cpp: the Rayleigh quotient to 1e-8
+  // of the bound, the mode to 1e-6 in |cos|.
+  EXPECT_NEAR(eigenvalue, dense.eigenvalues(0), 1e-8 * reduced.bound());
+  EXPECT_GE(std::abs(mode.dot(dense.modes.col(0))), 1 - 1e-6);
 }
 
 TEST(Path, EventFreeInputAndLoadPathReachesTheEnd) {

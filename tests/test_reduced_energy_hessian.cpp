@@ -25,32 +25,6 @@ namespace {
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-struct DenseReduced {
-  MatrixXd A, Z, H_reduced, modes;
-  VectorXd eigenvalues;  // ascending
-};
-
-DenseReduced dense_reduced(const EnergyEquilibrium& e, const VectorXd& x, const Multipliers& lambda) {
-  DenseReduced out;
-  EnergyData d = e.make_data();
-  e.evaluate_constraints(x, nullptr, d);
-  e.constraint_jacobian(d, &out.A);
-  MatrixXd H;
-  e.lagrangian_hessian(x, lambda, 1.0, d, &H);
-  // Parallel straight strips make the closure rows dependent: the SVD's
-  // rank, not 9, decides the null space.
-  Eigen::JacobiSVD<MatrixXd> svd(out.A, Eigen::ComputeFullV);
-  svd.setThreshold(1e-10);
-  const int N = static_cast<int>(x.size()), rank = static_cast<int>(svd.rank());
-  out.Z = svd.matrixV().rightCols(N - rank);
-  out.H_reduced = out.Z.transpose() * H * out.Z;
-  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(0.5 * (out.H_reduced + out.H_reduced.transpose()));
-  out.eigenvalues = eig.eigenvalues();
-  out.modes = out.Z * eig.eigenvectors();
-  return out;
-}
-
 // The structured quantities at (x, lambda) against the dense ones: counts at
 // shifts between the lowest eigenvalues, solves at a definite and an
 // indefinite shift, the smallest eigenvalue's bracket and mode. `nearby`:
@@ -110,6 +84,12 @@ bool expect_as_dense(const EnergyEquilibrium& e, const VectorXd& x, const Multip
     // within about 1e-4 of the mode, and 1 - |v . v0| about 1e-8 of it),
     // with room for the eigenvalue gap, which may be as small as 1e-3.
     EXPECT_NEAR(rayleigh, ev(0), 1e-8 * R.bound());
+    EXPECT_GE(std::abs(v.dot(dn.modes.col(0))), 1 - 1e-6);
+    // The same with nothing known of the eigenvalue (its own shifts), and
+    // the same tolerances.
+    double smallest = 0;
+    EXPECT_TRUE(R.smallest_eigenpair(&v, &smallest));
+    EXPECT_NEAR(smallest, ev(0), 1e-8 * R.bound());
     EXPECT_GE(std::abs(v.dot(dn.modes.col(0))), 1 - 1e-6);
     return true;
   }

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "ppcm/problems/limb_elimination.hpp"
+
 namespace ppcm {
 
 using se2::SE2;
@@ -147,6 +149,26 @@ bool ForwardEquilibrium::evaluate_at(const Inputs& inputs, const Eigen::VectorXd
   if (residual) residual->segment<3>(L.platform_row()) = platform;
   if (jacobian) jacobian->block<3, 3>(L.platform_row(), L.pose()) = d.J_load_pose;
   return residual == nullptr || residual->allFinite();
+}
+
+Eigen::VectorXd ForwardEquilibrium::input_derivative(const Eigen::VectorXd& x, const Inputs& du,
+                                                     const ForwardData& d) const {
+  // The rows of evaluate_at's input_jacobian times du: the closure through
+  // the actuated joints' spatial Jacobian columns, the joint torques
+  // through K_J's actuated columns; the platform rows do not see the inputs.
+  const ForwardLayout& L = layout_;
+  constexpr int na = LimbChain::kNumActuated;
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(L.size());
+  Eigen::Matrix<double, Eigen::Dynamic, na> coupling(L.np, na);
+  LimbElimination elimination;
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const Eigen::Vector2d du_j(prismatic_input(du, j), revolute_input(du, j));
+    out.segment<3>(L.closure_row(j)) = d.J_closure_tip[j] * (d.kin[j].spatial_jacobian.leftCols<na>() * du_j);
+    elimination.prepare(chain(j), d.kin[j], x.segment<3>(L.wrench(j)));
+    elimination.input_coupling(coupling.leftCols<na>());
+    out.segment(L.joint_row(j), L.np).noalias() = -coupling * du_j;
+  }
+  return out;
 }
 
 Eigen::VectorXd ForwardEquilibrium::straight_state(const Pose& pose) const {

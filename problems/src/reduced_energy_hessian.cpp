@@ -180,4 +180,15 @@ bool ReducedEnergyHessian::lowest_mode(double lo, double floor, Eigen::VectorXd*
   return std::isfinite(*rayleigh);
 }
 
+bool ReducedEnergyHessian::smallest_eigenpair(Eigen::VectorXd* v, double* eigenvalue) {
+  const double floor = 1e-9 * bound_;
+  double above = floor;
+  while (!(factor_near(above, floor) && count_ >= 1)) {
+    above *= 10.0;
+    if (!(above <= 10.0 * bound_)) return false;
+  }
+  double lo = 0.0, hi = 0.0;
+  return bracket_smallest(shift_, 1e-3, floor, &lo, &hi) && lowest_mode(lo, floor, v, eigenvalue);
+}
+
 }  // namespace ppcm

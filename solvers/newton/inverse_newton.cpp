@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "ppcm/solvers/equilibrated_solve.hpp"
-#include "limb_elimination.hpp"
+#include "ppcm/problems/limb_elimination.hpp"
 
 namespace ppcm {
 namespace {

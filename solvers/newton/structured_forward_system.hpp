@@ -19,7 +19,7 @@
 
 #include "arrowhead_solve.hpp"
 #include "ppcm/solvers/equilibrated_solve.hpp"
-#include "limb_elimination.hpp"
+#include "ppcm/problems/limb_elimination.hpp"
 
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/solvers/newton.hpp"

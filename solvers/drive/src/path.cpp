@@ -2,6 +2,8 @@
 // solvers/drive/include/ppcm/solvers/path.hpp for what is computed.
 #include "ppcm/solvers/path.hpp"
 
+#include "bordered_factor.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,13 +12,13 @@
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 #include <Eigen/QR>
 
 #include "ppcm/core/configuration.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/equilibrium_shape.hpp"
+#include "ppcm/problems/reduced_energy_hessian.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/registry.hpp"
 
@@ -79,135 +81,6 @@ constexpr double kSingularRcond = 1e-12;
 // can vary by many EI/L^2 on input paths while the shape barely changes.
 constexpr double kWrenchScale = 100.0;
 
-// Equilibrated LU of a square matrix, factored once and solved many times,
-// with the sign of its determinant; minimum-norm least squares where singular.
-class Factor {
- public:
-  void compute(const MatrixXd& A) {
-    row_ = A.cwiseAbs().rowwise().maxCoeff().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
-    scaled_ = row_.asDiagonal() * A;
-    col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().unaryExpr([](double v) { return v > 0 ? 1.0 / v : 1.0; });
-    scaled_ = scaled_ * col_.asDiagonal();
-    lu_.compute(scaled_);
-    minimum_norm_ = !(lu_.rcond() > kSingularRcond);
-    if (minimum_norm_) {
-      cod_.setThreshold(kSingularRcond);
-      cod_.compute(scaled_);
-      det_sign_ = 0;
-    } else {
-      // det(A) has the sign of det(scaled) (positive scalings) = det(P) prod U_ii.
-      int sign = lu_.permutationP().determinant() > 0 ? 1 : -1;
-      const auto d = lu_.matrixLU().diagonal();
-      for (Eigen::Index i = 0; i < d.size(); ++i)
-        if (d(i) < 0) sign = -sign;
-      det_sign_ = sign;
-    }
-  }
-  VectorXd solve(const VectorXd& b) const {
-    const VectorXd rhs = row_.cwiseProduct(b);
-    return col_.cwiseProduct(minimum_norm_ ? VectorXd(cod_.solve(rhs)) : VectorXd(lu_.solve(rhs)));
-  }
-  int det_sign() const { return det_sign_; }
-  bool minimum_norm() const { return minimum_norm_; }
-
- private:
-  VectorXd row_, col_;
-  MatrixXd scaled_;
-  Eigen::PartialPivLU<MatrixXd> lu_;
-  Eigen::CompleteOrthogonalDecomposition<MatrixXd> cod_;
-  bool minimum_norm_ = false;
-  int det_sign_ = 0;
-};
-
-// The bordered Jacobian M = [G_y; row^T] of the continuation, factored by
-// eliminating each limb's joints: in the forward layout the joint rows
-// against the joint columns form a block-diagonal of lower-triangular blocks
-// K_p - K_J with the positive diagonal K_p (forward_equilibrium.hpp), so
-//   det M = prod diag(K_p) * det S,   S = M_RZ - M_RT T^-1 M_JZ   (13 x 13)
-// on the wrenches, pose and t (the last 13 unknowns; rows: closure, platform,
-// border). Cost O(n^2) instead of the dense LU's O(n^3); the same solution
-// and determinant sign. Where the structure does not hold (it is checked),
-// the dense equilibrated LU of M.
-class BorderedFactor {
- public:
-  void compute(const MatrixXd& M, const ForwardLayout& L) {
-    const int N = L.size();
-    nt_ = 3 * L.np;
-    structured_ = has_structure(M, L);
-    if (!structured_) {
-      dense_.compute(M);
-      return;
-    }
-    constexpr int nz = 13;
-    // Rows: R = the first 12 rows and the border row N; J = the joint rows.
-    // Columns: Theta = the first nt_, Z = the last 13.
-    T_ = M.block(12, 0, nt_, nt_);
-    Y_ = M.block(12, nt_, nt_, nz);
-    MRT_.resize(nz, nt_);
-    MRT_.topRows(12) = M.topLeftCorner(12, nt_);
-    MRT_.row(12) = M.row(N).head(nt_);
-    MatrixXd S(nz, nz);
-    S.topRows(12) = M.block(0, nt_, 12, nz);
-    S.row(12) = M.row(N).tail(nz);
-    for (int j = 0; j < kNumLimbs; ++j)
-      T_.block(j * L.np, j * L.np, L.np, L.np).triangularView<Eigen::Lower>().solveInPlace(Y_.middleRows(j * L.np, L.np));
-    S.noalias() -= MRT_ * Y_;
-    small_.compute(S);
-    int sign = small_.det_sign();
-    for (int i = 0; i < nt_; ++i)
-      if (T_(i, i) < 0) sign = -sign;
-    det_sign_ = sign;
-    np_ = L.np;
-  }
-  VectorXd solve(const VectorXd& b) const {
-    if (!structured_) return dense_.solve(b);
-    constexpr int nz = 13;
-    VectorXd w = b.segment(12, nt_);
-    for (int j = 0; j < kNumLimbs; ++j)
-      T_.block(j * np_, j * np_, np_, np_).triangularView<Eigen::Lower>().solveInPlace(w.segment(j * np_, np_));
-    VectorXd bz(nz);
-    bz.head(12) = b.head(12);
-    bz(12) = b(b.size() - 1);
-    bz.noalias() -= MRT_ * w;
-    const VectorXd z = small_.solve(bz);
-    VectorXd y(b.size());
-    y.tail(nz) = z;
-    y.head(nt_) = w;
-    y.head(nt_).noalias() -= Y_ * z;
-    return y;
-  }
-  int det_sign() const { return structured_ ? det_sign_ : dense_.det_sign(); }
-  bool structured() const { return structured_; }
-  // The matrix is singular: solutions are minimum-norm (in the reduced or
-  // the full unknowns), the tangent is not unique and det_sign() is 0.
-  bool singular() const { return structured_ ? small_.minimum_norm() : dense_.minimum_norm(); }
-
- private:
-  // Joint rows against joint columns: block-diagonal, lower-triangular
-  // blocks with a nonzero diagonal.
-  bool has_structure(const MatrixXd& M, const ForwardLayout& L) const {
-    const int np = L.np;
-    for (int j = 0; j < kNumLimbs; ++j)
-      for (int c = 0; c < nt_; ++c)
-        for (int r = 0; r < np; ++r) {
-          const int row = 12 + j * np + r;
-          const int limb = c / np, k = c % np;
-          const double v = M(row, c);
-          if (limb != j || k > r) {
-            if (v != 0.0) return false;
-          } else if (k == r && !(std::abs(v) > 0)) {
-            return false;
-          }
-        }
-    return true;
-  }
-
-  bool structured_ = false;
-  int nt_ = 0, np_ = 0, det_sign_ = 0;
-  MatrixXd T_, Y_, MRT_;
-  Factor small_, dense_;
-};
-
 // A point of the curve with its tangent and the factored bordered Jacobian
 // [G_y(y); row^T] (G_y = [J_x, r_t]), reused by the chord corrector of the
 // next step and by event location.
@@ -246,9 +119,6 @@ class Tracer {
       : problem_(manipulator, u0, F0), u0_(u0), du_(u1 - u0), F0_(F0), dF_(F1 - F0), opt_(options) {
     n_ = problem_.layout().size();
     data_ = problem_.make_data();
-    Jx_.resize(n_, n_);
-    Ju_.resize(n_, 6);
-    M_.resize(n_ + 1, n_ + 1);
     // Natural scales of the unknowns (path.hpp): joints 1 rad, forces EI/L^2,
     // moments EI/L, platform position L, angle 1 rad.
     const ForwardLayout& L = problem_.layout();
@@ -311,15 +181,16 @@ class Tracer {
     x_ = y.head(n_);
     return problem_.evaluate_at(inputs_at(t), x_, G, nullptr, nullptr, data_) && G->allFinite();
   }
-  // G and the top n rows of M_ = [J_x, r_t].
-  bool jacobian(const VectorXd& y, VectorXd* G) {
+  // [G_y; row^T] at y, factored (bordered_factor.hpp), and G.
+  bool factor(const VectorXd& y, const VectorXd& row, BorderedFactor* factor, VectorXd* G) {
     const double t = y(n_);
     problem_.set_load(load_at(t));
     x_ = y.head(n_);
-    if (!problem_.evaluate_at(inputs_at(t), x_, G, &Jx_, &Ju_, data_) || !G->allFinite() || !Jx_.allFinite())
-      return false;
-    M_.topLeftCorner(n_, n_) = Jx_;
-    M_.col(n_).head(n_) = Ju_ * du_ + problem_.load_jacobian(x_) * dF_;
+    if (!problem_.evaluate_at(inputs_at(t), x_, G, nullptr, nullptr, data_) || !G->allFinite()) return false;
+    g_t_ = problem_.input_derivative(x_, du_, data_);
+    g_t_.noalias() += problem_.load_jacobian(x_) * dF_;
+    if (!g_t_.allFinite()) return false;
+    factor->compute(problem_, data_, x_, g_t_, row, kSingularRcond);
     return true;
   }
 
@@ -344,10 +215,8 @@ class Tracer {
   // stability analysis if asked.
   bool make_node(const VectorXd& y, const VectorXd& row, bool analyse, Node* node) {
     VectorXd G;
-    if (!jacobian(y, &G)) return false;
-    M_.row(n_) = row.transpose();
     node->factor = std::make_shared<BorderedFactor>();
-    node->factor->compute(M_, problem_.layout());
+    if (!factor(y, row, node->factor.get(), &G)) return false;
     VectorXd e = VectorXd::Zero(n_ + 1);
     e(n_) = 1.0;
     node->v = node->factor->solve(e);
@@ -413,12 +282,10 @@ class Tracer {
         const VectorXd z = base.factor->solve(rhs);
         delta = z - base.v * ((c - base.row).dot(z) / denom);
       } else {
-        if (!jacobian(out.y, &G)) {
+        if (!factor(out.y, c, &newton_factor, &G)) {
           out.why = "the Jacobian cannot be evaluated at the corrector's iterate";
           return out;
         }
-        M_.row(n_) = c.transpose();
-        newton_factor.compute(M_, problem_.layout());
         delta = newton_factor.solve(rhs);
       }
       if (!delta.allFinite()) {
@@ -519,11 +386,9 @@ class Tracer {
     VectorXd G, rhs(n_ + 1);
     BorderedFactor f;
     for (int it = 0; it <= max_iterations; ++it) {
-      if (!jacobian(*y, &G)) return false;
+      if (!factor(*y, t_row(), &f, &G)) return false;
       if (G.lpNorm<Eigen::Infinity>() <= opt_.corrector_tolerance) return true;
       if (it == max_iterations) return false;
-      M_.row(n_) = t_row().transpose();
-      f.compute(M_, problem_.layout());
       rhs.head(n_) = -G;
       rhs(n_) = 0.0;
       const VectorXd d = f.solve(rhs);
@@ -535,7 +400,8 @@ class Tracer {
   }
 
   // The critical mode at the state x (energy variables theta, pose): the
-  // eigenvector of the smallest eigenvalue of Z^T H Z.
+  // eigenvector of the smallest eigenvalue of Z^T H Z. In O(n) by
+  // ReducedEnergyHessian where its structure holds, else dense (O(n^3)).
   VectorXd critical_mode(double t, const VectorXd& x, double* eigenvalue) {
     const ForwardEquilibrium& p = problem_at(t);
     EnergyEquilibrium energy(p.manipulator(), p.inputs(), p.load());
@@ -543,6 +409,11 @@ class Tracer {
     const Multipliers lambda = tip_multipliers(p, x);
     EnergyData d = energy.make_data();
     energy.evaluate_constraints(xe, nullptr, d);
+    {
+      ReducedEnergyHessian reduced;
+      VectorXd mode;
+      if (reduced.prepare(energy, xe, lambda, d) && reduced.smallest_eigenpair(&mode, eigenvalue)) return mode;
+    }
     MatrixXd A, H;
     energy.constraint_jacobian(d, &A);
     energy.lagrangian_hessian(xe, lambda, 1.0, d, &H);
@@ -576,8 +447,7 @@ class Tracer {
   PathOptions opt_;
   int n_ = 0;
   ForwardData data_;
-  MatrixXd Jx_, Ju_, M_;
-  VectorXd x_, scale_, w2_;
+  VectorXd x_, g_t_, scale_, w2_;
   int iterations_ = 0;
 };
 

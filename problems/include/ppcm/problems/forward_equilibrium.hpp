@@ -93,6 +93,11 @@ class ForwardEquilibrium {
   // The straight, unloaded state at the inputs of a straight configuration.
   Eigen::VectorXd straight_state(const Pose& pose) const;
 
+  // The derivative of the residual at x along the input direction du
+  // (size()): input_jacobian * du without input_jacobian's m x m K_J, in
+  // O(n). Needs data evaluated at x and the inputs of that evaluation.
+  Eigen::VectorXd input_derivative(const Eigen::VectorXd& x, const Inputs& du, const ForwardData& data) const;
+
   // Tip wrench of limb j as the interface reports it: world components,
   // moment about the tip point (needs data evaluated at x).
   Wrench tip_wrench_about_tip(const Eigen::VectorXd& x, int j, const ForwardData& data) const;

@@ -88,6 +88,16 @@ class ReducedEnergyHessian {
   // at the shift lo (just below it, from bracket_smallest) and its
   // Rayleigh quotient v^T H v. False where K(lo) cannot be factored.
   bool lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh);
+  // The smallest eigenvalue and its unit mode with nothing known of them
+  // (the continuation's critical mode at a fold): a shift above it by
+  // decades up from 1e-9 bound(), bisection to 1e-3 of it or 1e-9 bound(),
+  // inverse iteration from just below. Coarser than the counts' resolution
+  // (1e-14 bound()) on purpose: within about 1e-12 bound() of an
+  // eigenvalue the factors are round-off and refused (at a fold the
+  // eigenvalue is 0 to round-off), and the mode needs only a shift far
+  // nearer its eigenvalue than the next one's. False where no factor can
+  // be trusted.
+  bool smallest_eigenpair(Eigen::VectorXd* v, double* eigenvalue);
 
  private:
   const EnergyEquilibrium* problem_ = nullptr;

@@ -33,15 +33,17 @@
 //    Jacobian at the point (factored once for the tangent; the border row is
 //    swapped by a rank-one update), switching to full Newton when the chord
 //    iterations stall (residual not divided by 4), to |r|_inf <=
-//    corrector_tolerance. The bordered Jacobian (3n + 13 unknowns) is factored
-//    by eliminating each limb's joints (their block K_p - K_J is lower
-//    triangular with diagonal K_p > 0), leaving an equilibrated 13 x 13 LU on
-//    the wrenches, pose and t; minimum-norm least squares where that is
-//    singular (then the tangent is not unique); dense equilibrated LU of the
-//    whole matrix if the structure does not hold. Measured at n = 20 on the
-//    development machine (2 shared cores): 0.11-0.14 ms per point, of which
-//    about 0.075 ms is the stability analysis of the point, with 2-4
-//    corrector iterations per point;
+//    corrector_tolerance. The bordered Jacobian (3n + 13 unknowns) is never
+//    formed: each limb's joints are eliminated by an O(n) substitution
+//    (their block K_p - K_J is lower triangular with diagonal K_p > 0 and
+//    semi-separable), leaving an equilibrated 13 x 13 LU on the wrenches,
+//    pose and t; minimum-norm least squares where that is singular (then
+//    the tangent is not unique). A point costs O(n) (the critical mode at a
+//    fold too, by the reduced energy Hessian's counts). Measured on the
+//    development machine (2 shared cores), loading (-0.04, -0.3, 0, 0,
+//    0.04, 0.3) from 0 to (0, -6 N, 0), 53 points with 3-4 corrector
+//    iterations each, the stability analysis included: 0.07 ms per point at
+//    n = 20, 1.1 ms at n = 1000, 6 ms at n = 5000;
 //  - step control: a step is refused (and halved) when the corrector fails,
 //    moves the point by more than the step itself, or turns the tangent by
 //    more than max_turn; after an easy correction (at most 3 chord

@@ -3,7 +3,8 @@
 // axis of joint i moves only with the joints before it) and K_J is
 // semi-separable, K_J(i,k) = omega_k a_i - omega_i a_k with a = f . perp(v),
 // so a solve is one forward substitution with two running sums: O(n).
-// Used by the structured forward Newton and by the inverse Gauss-Newton.
+// Used by the structured forward Newton, the inverse Gauss-Newton and the
+// continuation's bordered factor (solvers/drive/src/bordered_factor.hpp).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-#include "limb_elimination.hpp"
+#include "ppcm/problems/limb_elimination.hpp"
 
 namespace ppcm {
 
