@@ -5,7 +5,8 @@
 //                      (-0.04, -0.3, 0, 0, 0.04, 0.3): 6 equilibria
 //   path/load_fold_snap/N    follow_path on a compressive ramp with a fold
 //                            and a snap (locating both included)
-//   path/inputs_and_load/N   a bent input and load path
+//   path/inputs_and_load/N   a bent input and load path, n = 20..5120 (a
+//                            point costs O(n))
 //                            counters: points, events, CPU time per point
 //   inverse/stable/N   solve_inverse (ipopt, nearest) at a slightly lowered
 //                      pose, cold, with its stability checks
@@ -54,9 +55,9 @@ const Inputs kUpright = (Inputs() << -0.05, 0.1, 0.0, 0.0, 0.05, -0.1).finished(
 const Inputs kBentFrom = (Inputs() << -0.06, 0.3, 0.0, 0.1, 0.05, -0.2).finished();
 const Inputs kBentTo = (Inputs() << -0.04, 0.2, 0.01, 0.0, 0.06, -0.3).finished();
 BENCHMARK_CAPTURE(path, load, kUpright, kUpright, Wrench(0.45, -9, 0))
-    ->Name("path/load_fold_snap")->Arg(20)->Unit(benchmark::kMillisecond);
+    ->Name("path/load_fold_snap")->Arg(20)->Arg(80)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(path, inputs, kBentFrom, kBentTo, Wrench(0.5, -1, 0.02))
-    ->Name("path/inputs_and_load")->Arg(20)->Unit(benchmark::kMillisecond);
+    ->Name("path/inputs_and_load")->Arg(20)->Arg(80)->Arg(320)->Arg(1280)->Arg(5120)->Unit(benchmark::kMillisecond);
 
 void stable_inverse(benchmark::State& state) {
   const Model m = model_with(static_cast<int>(state.range(0)));

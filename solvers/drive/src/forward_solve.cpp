@@ -130,9 +130,10 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     const std::unique_ptr<ForwardBackend> newton = make_forward_backend("newton");
     std::optional<ForwardResult> best;
     double best_distance = HUGE_VAL;
-    int iterations = 0;
+    int iterations = 0, bows_tried = 0;
     for (const auto& bow : kBowPatterns) {
       if (best && opt.deadline.passed()) break;
+      ++bows_tried;
       ForwardResult r;
       r.state = clamped_start(problem, *opt.guess_pose, bow, *newton);
       r.report = seeking->solve(problem, &r.state);
@@ -150,6 +151,12 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     }
     result = *best;
     result.report.iterations = iterations;
+    const int bows = static_cast<int>(kBowPatterns.size());
+    if (bows_tried < bows && result.has_equilibrium()) {
+      // Still an equilibrium, but maybe not the nearest: say so.
+      result.report.message += "; the time limit ended the search after " + std::to_string(bows_tried) + " of " +
+                               std::to_string(bows) + " bows of the clamped strips: the nearest of those";
+    }
     result.report.time_s = elapsed();
     return result;
   }
