@@ -182,9 +182,13 @@ int dense_det_sign(const Eigen::MatrixXd& M) {
 TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
   const Inputs du = make_inputs(0.3, -1.0, 0.2, 0.5, -0.4, 0.7);
   const Wrench dF(0.5, -3.0, 0.1);
-  for (const bool axial : {false, true}) {
+  // Without and with a held pose (platform rows pose - held).
+  for (const bool axial : {false, true})
+    for (const bool held : {false, true}) {
+    SCOPED_TRACE(std::string("axial ") + (axial ? "yes" : "no") + ", held pose " + (held ? "yes" : "no"));
     const OffEquilibrium s(axial);
     ForwardEquilibrium p(s.m, s.u, s.F);
+    if (held) p.set_held_pose(Pose(s.x.tail<3>() + Eigen::Vector3d(0.001, -0.002, 0.01)));
     ForwardData d = p.make_data();
     const int N = p.layout().size();
     Eigen::MatrixXd Jx, Ju;
@@ -197,19 +201,15 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
     for (int i = 0; i <= N; ++i) c(i) = std::cos(0.9 * i + 0.2) / (1.0 + 0.01 * i);
     VectorXd e_t = VectorXd::Zero(N + 1);
     e_t(N) = 1.0;
-    const VectorXd rows[3] = {c, -c, e_t};
-    int signs[3] = {0, 0, 0};
-    for (int k = 0; k < 3; ++k) {
-      const VectorXd& row = rows[k];
+    for (const VectorXd& row : {VectorXd(c), VectorXd(-c), e_t}) {
       Eigen::MatrixXd M(N + 1, N + 1);
       M.topLeftCorner(N, N) = Jx;
       M.col(N).head(N) = g_t;
       M.row(N) = row.transpose();
       BorderedFactor f;
-      f.compute(p, d, s.x, g_t, row, 1e-12);
+      ASSERT_TRUE(f.compute(p, d, s.x, g_t, row, 1e-12));
       ASSERT_FALSE(f.singular());
-      EXPECT_EQ(f.det_sign(), dense_det_sign(M)) << "axial " << axial;
-      signs[k] = f.det_sign();
+      EXPECT_EQ(f.det_sign(), dense_det_sign(M));
       VectorXd b(N + 1);
       for (int i = 0; i <= N; ++i) b(i) = std::sin(1.3 * i + 0.5);
       const VectorXd y = f.solve(b);
@@ -219,7 +219,7 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
       // round-off times a modest growth, 1e-14 here; 1e-12 allows 100x.
       const VectorXd back = (M * y - b).cwiseAbs();
       const VectorXd scale = M.cwiseAbs() * y.cwiseAbs() + b.cwiseAbs();
-      EXPECT_LT(back.cwiseQuotient(scale).maxCoeff(), 1e-12) << "axial " << axial;
+      EXPECT_LT(back.cwiseQuotient(scale).maxCoeff(), 1e-12);
       // And the dense LU's joints and (pose, t): they agree to
       // 1e-13 of their size here (round-off times cond of the equilibrated
       // M); 1e-10 allows 1000x.
@@ -228,7 +228,6 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
       EXPECT_LT((y.head(nt) - yd.head(nt)).lpNorm<Eigen::Infinity>(), 1e-10 * yd.head(nt).lpNorm<Eigen::Infinity>());
       EXPECT_LT((y.tail(4) - yd.tail(4)).lpNorm<Eigen::Infinity>(), 1e-10 * yd.tail(4).lpNorm<Eigen::Infinity>());
     }
-    EXPECT_EQ(signs[0], -signs[1]);
   }
   // Straight, parallel strips at home: the tip wrenches are not determined,
   // M is singular, and so is the reduced system.
@@ -242,10 +241,29 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
   const int N = p.layout().size();
   VectorXd e_t = VectorXd::Zero(N + 1);
   e_t(N) = 1.0;
+  const VectorXd g_t = p.input_derivative(x, du, d);
   BorderedFactor f;
-  f.compute(p, d, x, p.input_derivative(x, du, d), e_t, 1e-12);
+  ASSERT_TRUE(f.compute(p, d, x, g_t, e_t, 1e-12));
   EXPECT_TRUE(f.singular());
   EXPECT_EQ(f.det_sign(), 0);
+  // A consistent right-hand side (b = M y0) is still solved: the
+  // minimum-norm answer in the reduced unknowns is a solution, to
+  // round-off row by row (1e-12, as above).
+  Eigen::MatrixXd Jx;
+  ASSERT_TRUE(p.evaluate(x, &r, &Jx, d));
+  Eigen::MatrixXd M(N + 1, N + 1);
+  M.topLeftCorner(N, N) = Jx;
+  M.col(N).head(N) = g_t;
+  M.row(N) = e_t.transpose();
+  VectorXd y0(N + 1);
+  for (int i = 0; i <= N; ++i) y0(i) = std::sin(0.7 * i + 0.1);
+  const VectorXd b = M * y0;
+  const VectorXd y = f.solve(b);
+  ASSERT_TRUE(y.allFinite());
+  const VectorXd back = (M * y - b).cwiseAbs();
+  const VectorXd scale = M.cwiseAbs() * y.cwiseAbs() + b.cwiseAbs();
+  EXPECT_LT(back.cwiseQuotient(scale).maxCoeff(), 1e-12);
+  EXPECT_GT((y - y0).norm(), 1e-6 * y0.norm());  // another solution: M is singular
 }
 
 TEST(Path, CompressiveRampFindsFoldAndSnaps) {
@@ -263,6 +281,8 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
   const PathEvent& snap = r.events[1];
   ASSERT_EQ(fold.type, PathEventType::kFold);
   ASSERT_EQ(snap.type, PathEventType::kSnap);
+  // Its critical mode by the O(n) inertia counts, not the dense fallback.
+  EXPECT_NE(snap.message.find("by inertia counts)"), std::string::npos) << snap.message;
   EXPECT_EQ(snap.t, fold.t);
   EXPECT_TRUE(snap.load.isApprox(fold.load));
 

@@ -160,7 +160,8 @@ bool ReducedEnergyHessian::bracket_smallest(double above, double relative, doubl
   return true;
 }
 
-bool ReducedEnergyHessian::lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh) {
+bool ReducedEnergyHessian::lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh, bool* settled) {
+  if (settled) *settled = false;
   if (!factor_near(lo, -floor)) return false;
   const int N = problem_->layout().size();
   u_.resize(N);
@@ -173,7 +174,10 @@ bool ReducedEnergyHessian::lowest_mode(double lo, double floor, Eigen::VectorXd*
     *v /= norm;
     multiply(*v, &w_);
     *rayleigh = v->dot(w_);
-    if (std::abs(*rayleigh - previous) <= 1e-8 * std::abs(*rayleigh) + floor) break;
+    if (std::abs(*rayleigh - previous) <= 1e-8 * std::abs(*rayleigh) + floor) {
+      if (settled) *settled = true;
+      break;
+    }
     previous = *rayleigh;
     u_ = *v;
   }
@@ -188,7 +192,9 @@ bool ReducedEnergyHessian::smallest_eigenpair(Eigen::VectorXd* v, double* eigenv
     if (!(above <= 10.0 * bound_)) return false;
   }
   double lo = 0.0, hi = 0.0;
-  return bracket_smallest(shift_, 1e-3, floor, &lo, &hi) && lowest_mode(lo, floor, v, eigenvalue);
+  bool settled = false;
+  return bracket_smallest(shift_, 1e-3, floor, &lo, &hi) && lowest_mode(lo, floor, v, eigenvalue, &settled) &&
+         settled;
 }
 
 }  // namespace ppcm

@@ -29,11 +29,14 @@ Eigen::VectorXd SignedFactor::solve(const Eigen::VectorXd& b) const {
   return col_.cwiseProduct(minimum_norm_ ? Eigen::VectorXd(cod_.solve(rhs)) : Eigen::VectorXd(lu_.solve(rhs)));
 }
 
-void BorderedFactor::compute(const ForwardEquilibrium& problem, const ForwardData& data, const Eigen::VectorXd& x,
+bool BorderedFactor::compute(const ForwardEquilibrium& problem, const ForwardData& data, const Eigen::VectorXd& x,
                              const Eigen::VectorXd& g_t, const Eigen::VectorXd& row, double singular_rcond) {
+  manipulator_ = problem.manipulator();
   layout_ = problem.layout();
   const ForwardLayout& L = layout_;
   const int np = L.np;
+  for (int j = 0; j < kNumLimbs; ++j)
+    if (!(problem.chain(j).passive_stiffness.minCoeff() > 0)) return false;  // T_j's diagonal
   // Reduced rows: closure 0..8, platform 9..11, border 12; reduced
   // columns: F_1..F_3 0..8, pose 9..11, t 12.
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(kReduced, kReduced);
@@ -58,12 +61,15 @@ void BorderedFactor::compute(const ForwardEquilibrium& problem, const ForwardDat
     S(12, 12) -= border(3);
     // + M_RZ
     S.block<3, 3>(3 * j, 9) += data.J_closure_pose[j];
-    S.block<3, 3>(9, 3 * j) -= Eigen::Matrix3d::Identity();
+    if (!problem.held_pose()) S.block<3, 3>(9, 3 * j) -= Eigen::Matrix3d::Identity();
   }
-  S.block<3, 3>(9, 9) += data.J_load_pose;
+  // The platform rows: the balance F_e(pose) - sum F_j, or pose - held.
+  S.block<3, 3>(9, 9) += problem.held_pose() ? Eigen::Matrix3d::Identity() : data.J_load_pose;
   S.block<12, 1>(0, 12) += g_t.head<12>();
   S.row(12) += row.tail(kReduced).transpose();
+  if (!S.allFinite()) return false;
   schur_.compute(S, singular_rcond);
+  return true;
 }
 
 Eigen::VectorXd BorderedFactor::solve(const Eigen::VectorXd& b) const {

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -53,8 +54,10 @@ class BorderedFactor {
   BorderedFactor& operator=(const BorderedFactor&) = delete;
 
   // At x, with data evaluated there (problem.evaluate_at), g_t = dG/dt (N)
-  // and the border row c (N + 1).
-  void compute(const ForwardEquilibrium& problem, const ForwardData& data, const Eigen::VectorXd& x,
+  // and the border row c (N + 1). A held pose makes the platform rows
+  // pose - held. False where the structure does not hold (a passive
+  // stiffness not positive) or S is not finite: then nothing is factored.
+  bool compute(const ForwardEquilibrium& problem, const ForwardData& data, const Eigen::VectorXd& x,
                const Eigen::VectorXd& g_t, const Eigen::VectorXd& row, double singular_rcond);
   // M^-1 b (N + 1).
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
@@ -64,6 +67,7 @@ class BorderedFactor {
 
  private:
   static constexpr int kReduced = 13;  // 9 wrenches, 3 pose, t
+  std::shared_ptr<const Manipulator> manipulator_;  // owns the chains the eliminations read
   ForwardLayout layout_;
   std::array<LimbKinematics, kNumLimbs> kin_;  // what the eliminations read
   std::array<LimbElimination, kNumLimbs> elimination_;

@@ -76,6 +76,10 @@ using Eigen::VectorXd;
 // Reciprocal condition (of the equilibrated matrix) below which the solve is
 // minimum-norm, as the Newton backends.
 constexpr double kSingularRcond = 1e-12;
+// The dense critical mode (an N x N Q and an eigendecomposition, O(N^3))
+// only up to this many unknowns (n = 332 segments): about a second there,
+// where n = 1000 took 0.4 GB and n = 5000 would take hours.
+constexpr int kDenseModeLimit = 1000;
 // The tip wrenches (the closure's multipliers) weigh less in the metric than
 // the geometry: they follow it, and the internal (self-stress) part of them
 // can vary by many EI/L^2 on input paths while the shape barely changes.
@@ -190,8 +194,7 @@ class Tracer {
     g_t_ = problem_.input_derivative(x_, du_, data_);
     g_t_.noalias() += problem_.load_jacobian(x_) * dF_;
     if (!g_t_.allFinite()) return false;
-    factor->compute(problem_, data_, x_, g_t_, row, kSingularRcond);
-    return true;
+    return factor->compute(problem_, data_, x_, g_t_, row, kSingularRcond);
   }
 
   // The bending signature and the potential energy at y (docs/model.md §11), as
@@ -400,20 +403,32 @@ class Tracer {
   }
 
   // The critical mode at the state x (energy variables theta, pose): the
-  // eigenvector of the smallest eigenvalue of Z^T H Z. In O(n) by
-  // ReducedEnergyHessian where its structure holds, else dense (O(n^3)).
-  VectorXd critical_mode(double t, const VectorXd& x, double* eigenvalue) {
+  // eigenvector of the smallest eigenvalue of Z^T H Z, and how it was found
+  // (for the snap's message). In O(n) by ReducedEnergyHessian where its
+  // structure holds. Nearly straight, nearly parallel strips (a near-perfect
+  // column) are refused there: the dense eigendecomposition then, up to
+  // kDenseModeLimit unknowns; beyond, the structured one with those strips
+  // taken as straight (a problem within 1e-6 of this one). Empty where none
+  // could be computed.
+  VectorXd critical_mode(double t, const VectorXd& x, double* eigenvalue, std::string* how) {
     const ForwardEquilibrium& p = problem_at(t);
     EnergyEquilibrium energy(p.manipulator(), p.inputs(), p.load());
     const VectorXd xe = energy_variables(p, x);
     const Multipliers lambda = tip_multipliers(p, x);
     EnergyData d = energy.make_data();
     energy.evaluate_constraints(xe, nullptr, d);
-    {
-      ReducedEnergyHessian reduced;
-      VectorXd mode;
-      if (reduced.prepare(energy, xe, lambda, d) && reduced.smallest_eigenpair(&mode, eigenvalue)) return mode;
+    ReducedEnergyHessian reduced;
+    VectorXd mode;
+    if (reduced.prepare(energy, xe, lambda, d) && reduced.smallest_eigenpair(&mode, eigenvalue)) {
+      *how = "inertia counts";
+      return mode;
     }
+    if (xe.size() > kDenseModeLimit) {
+      *how = "inertia counts, nearly parallel strips taken as straight";
+      if (reduced.prepare(energy, xe, lambda, d, true) && reduced.smallest_eigenpair(&mode, eigenvalue)) return mode;
+      return VectorXd();
+    }
+    *how = "dense eigendecomposition";
     MatrixXd A, H;
     energy.constraint_jacobian(d, &A);
     energy.lagrangian_hessian(xe, lambda, 1.0, d, &H);
@@ -476,12 +491,13 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   const double t = fold.t();
   const VectorXd x_fold = fold.y.head(n);
   double mu = 0.0;
-  VectorXd mode = tr.critical_mode(t, x_fold, &mu);
+  std::string how;
+  VectorXd mode = tr.critical_mode(t, x_fold, &mu, &how);
   const ForwardEquilibrium& p0 = tr.problem_at(t);
   const int m = 3 * p0.layout().np;
-  const double joint_inf = mode.head(m).lpNorm<Eigen::Infinity>();
+  const double joint_inf = mode.size() == 0 ? 0.0 : mode.head(m).lpNorm<Eigen::Infinity>();
   if (!(joint_inf > 0) || !mode.allFinite()) {
-    out.message = "the critical mode at the fold could not be computed";
+    out.message = "the critical mode at the fold could not be computed (by " + how + ")";
     return out;
   }
   mode /= joint_inf;  // unit largest joint change [rad]
@@ -520,7 +536,7 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
       out.found = true;
       out.target = node;
       std::ostringstream os;
-      os << "snapped at t = " << t << " from the fold (reduced-Hessian eigenvalue " << mu << ") to a stable equilibrium "
+      os << "snapped at t = " << t << " from the fold (reduced-Hessian eigenvalue " << mu << ", by " << how << ") to a stable equilibrium "
          << "(margin " << node.analysis.stability_margin << ") found by " << name << " from a push of " << amount
          << " rad along the critical mode; energy change "
          << describe_equilibrium(tr.problem_at(t), x).energy - fold_energy << " J";

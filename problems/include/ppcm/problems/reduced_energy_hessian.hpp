@@ -87,7 +87,10 @@ class ReducedEnergyHessian {
   // The unit eigenvector of the smallest eigenvalue by inverse iteration
   // at the shift lo (just below it, from bracket_smallest) and its
   // Rayleigh quotient v^T H v. False where K(lo) cannot be factored.
-  bool lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh);
+  // settled (if not null): the quotient settled to 1e-8 within 50
+  // iterations; if not (a cluster at the shift) v is a mixture of its
+  // modes: still a direction of that curvature, no eigenvector.
+  bool lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh, bool* settled = nullptr);
   // The smallest eigenvalue and its unit mode with nothing known of them
   // (the continuation's critical mode at a fold): a shift above it by
   // decades up from 1e-9 bound(), bisection to 1e-3 of it or 1e-9 bound(),
@@ -96,7 +99,7 @@ class ReducedEnergyHessian {
   // eigenvalue the factors are round-off and refused (at a fold the
   // eigenvalue is 0 to round-off), and the mode needs only a shift far
   // nearer its eigenvalue than the next one's. False where no factor can
-  // be trusted.
+  // be trusted or the inverse iteration did not settle.
   bool smallest_eigenpair(Eigen::VectorXd* v, double* eigenvalue);
 
  private:

@@ -38,8 +38,11 @@
 //    (their block K_p - K_J is lower triangular with diagonal K_p > 0 and
 //    semi-separable), leaving an equilibrated 13 x 13 LU on the wrenches,
 //    pose and t; minimum-norm least squares where that is singular (then
-//    the tangent is not unique). A point costs O(n) (the critical mode at a
-//    fold too, by the reduced energy Hessian's counts). Measured on the
+//    the tangent is not unique). A point costs O(n), its stability analysis
+//    too except where that falls back to its dense reference (nearly
+//    straight strips), and so does the critical mode at a
+//    fold; the snap's energy descent costs what its backend does (ipopt's
+//    grows faster than n: seconds at n = 1000). Measured on the
 //    development machine (2 shared cores), loading (-0.04, -0.3, 0, 0,
 //    0.04, 0.3) from 0 to (0, -6 N, 0), 53 points with 3-4 corrector
 //    iterations each, the stability analysis included: 0.07 ms per point at
@@ -92,7 +95,9 @@
 //    `snap_solver` backend, an energy minimiser, then damped Newton) from
 //    the fold state pushed along the critical mode (the eigenvector of the
 //    smallest eigenvalue of the full reduced Hessian Z^T H Z, Z an
-//    orthonormal basis of the closure's tangent space) by growing amounts
+//    orthonormal basis of the closure's tangent space; in O(n) by its
+//    inertia counts, for a near-perfect column by a dense eigendecomposition
+//    up to 1000 unknowns; the snap's message says which) by growing amounts
 //    and with both signs, the side of lower energy first. The first result
 //    that is an equilibrium at the fold's t to corrector_tolerance, is
 //    stable (analysis recomputed), and differs from the fold state by more
