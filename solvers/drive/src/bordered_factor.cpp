@@ -3,11 +3,7 @@
 namespace ppcm {
 
 void SignedFactor::compute(const Eigen::MatrixXd& A, double singular_rcond) {
-  const auto inv = [](double v) { return v > 0 ? 1.0 / v : 1.0; };
-  row_ = A.cwiseAbs().rowwise().maxCoeff().unaryExpr(inv);
-  scaled_ = row_.asDiagonal() * A;
-  col_ = scaled_.cwiseAbs().colwise().maxCoeff().transpose().unaryExpr(inv);
-  scaled_ = scaled_ * col_.asDiagonal();
+  eq_.apply(A, &scaled_);
   lu_.compute(scaled_);
   minimum_norm_ = !(lu_.rcond() > singular_rcond);
   if (minimum_norm_) {
@@ -25,8 +21,8 @@ void SignedFactor::compute(const Eigen::MatrixXd& A, double singular_rcond) {
 }
 
 Eigen::VectorXd SignedFactor::solve(const Eigen::VectorXd& b) const {
-  const Eigen::VectorXd rhs = row_.cwiseProduct(b);
-  return col_.cwiseProduct(minimum_norm_ ? Eigen::VectorXd(cod_.solve(rhs)) : Eigen::VectorXd(lu_.solve(rhs)));
+  const Eigen::VectorXd rhs = eq_.row.cwiseProduct(b);
+  return eq_.col.cwiseProduct(minimum_norm_ ? Eigen::VectorXd(cod_.solve(rhs)) : Eigen::VectorXd(lu_.solve(rhs)));
 }
 
 bool BorderedFactor::compute(const ForwardEquilibrium& problem, const ForwardData& data, const Eigen::VectorXd& x,

@@ -24,6 +24,7 @@
 #include "ppcm/core/limb_kinematics.hpp"
 #include "ppcm/problems/forward_equilibrium.hpp"
 #include "ppcm/problems/limb_elimination.hpp"
+#include "ppcm/solvers/equilibrated_solve.hpp"
 
 namespace ppcm {
 
@@ -38,7 +39,7 @@ class SignedFactor {
   bool minimum_norm() const { return minimum_norm_; }
 
  private:
-  Eigen::VectorXd row_, col_;
+  Equilibration<Eigen::MatrixXd> eq_;
   Eigen::MatrixXd scaled_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
   Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod_;
