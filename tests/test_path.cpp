@@ -355,6 +355,55 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
   EXPECT_TRUE(r.end.analysis.stable);
 }
 
+// The snap does not depend on the discretisation: its pushes along the
+// critical mode and the distance that tells a target from the fold state
+// are amounts of bending (curvature times strip length), not of one
+// joint's angle, and its first side is the one the path was heading to.
+// Before, per joint, the pushes bent a strip of 320 segments 16 times as
+// far as one of 20: Ipopt's descent ended at another stable equilibrium
+// (the platform turned over, 2.4 rad) of 0.16 J MORE potential energy
+// than the fold, a state no snap can reach (now refused as well); Newton's
+// found no target at n = 1000.
+TEST(Path, SnapTargetIsTheSameAtEveryResolution) {
+  if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
+  const Inputs u = make_inputs(-0.05, 0.1, 0.0, 0.0, 0.05, -0.1);  // the CLI's fold-and-snap example
+  const Wrench end_load(0.45, -9.0, 0.0);
+  struct Run {
+    PathResult path;
+    const PathEvent* snap = nullptr;
+  };
+  auto run = [&](int segments, const std::string& snap_solver) {
+    Model model = default_model();
+    model.discretization.segments = segments;
+    auto m = make_manipulator(model);
+    PathOptions opt;
+    opt.snap_solver = snap_solver;
+    Run out{follow_path(m, start_at(m, u, Wrench::Zero()), u, end_load, opt)};
+    for (const PathEvent& e : out.path.events)
+      if (e.type == PathEventType::kSnap) out.snap = &e;
+    return out;
+  };
+  // Ipopt at n = 1000 takes seconds (README, known limitations): Newton there.
+  const Run coarse = run(20, "ipopt"), fine = run(320, "ipopt"), finest = run(1000, "newton");
+  for (const Run* r : {&coarse, &fine, &finest}) {
+    ASSERT_TRUE(r->path.converged()) << r->path.message();
+    ASSERT_NE(r->snap, nullptr) << r->path.message();
+    EXPECT_LT(r->snap->energy_change, 0.0) << r->snap->message;
+  }
+  // The same jump, to the discretisation's O(1/n): the energy drops within
+  // 5 % (measured 1.450e-3, 1.4129e-3, 1.4128e-3 J), and the path's end at
+  // t = 1 within 1e-3 m and 2e-3 rad between n = 20 and 320 (measured
+  // 1.2e-4 m, 2.7e-4 rad; the wrong target ended 0.35 m and 2.3 rad away),
+  // within 1e-4 m and rad between 320 and 1000 (measured 4e-7 m, 1e-6 rad).
+  EXPECT_NEAR(fine.snap->energy_change, coarse.snap->energy_change, 0.05 * std::abs(coarse.snap->energy_change));
+  EXPECT_NEAR(finest.snap->energy_change, fine.snap->energy_change, 0.01 * std::abs(fine.snap->energy_change));
+  const Pose coarse_end = coarse.path.points.back().pose, fine_end = fine.path.points.back().pose,
+             finest_end = finest.path.points.back().pose;
+  EXPECT_LT((fine_end.head<2>() - coarse_end.head<2>()).norm(), 1e-3);
+  EXPECT_NEAR(fine_end(2), coarse_end(2), 2e-3);
+  EXPECT_LT((finest_end - fine_end).lpNorm<Eigen::Infinity>(), 1e-4);
+}
+
 TEST(Path, FoldWithoutSnapEndsInLimit) {
   if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   auto m = default_manipulator();

@@ -166,7 +166,9 @@ class Tracer {
   double geometry_distance(const VectorXd& a, const VectorXd& b) const {
     const ForwardLayout& L = problem_.layout();
     const VectorXd d = a.head(n_) - b.head(n_);
-    double out = d.head(3 * L.np).lpNorm<Eigen::Infinity>();
+    // A joint spans 1/segments of its strip: its change times the segments
+    // is a change of curvature times strip length, the same at every n.
+    double out = d.head(3 * L.np).lpNorm<Eigen::Infinity>() * problem_.model().discretization.segments;
     for (int k = 0; k < 3; ++k) out = std::max(out, std::abs(d(L.pose() + k)) / scale_(L.pose() + k));
     return out;
   }
@@ -500,17 +502,40 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
     out.message = "the critical mode at the fold could not be computed (by " + how + ")";
     return out;
   }
-  mode /= joint_inf;  // unit largest joint change [rad]
+  // The pushes are amounts of bending, not of one joint's angle: a joint
+  // spans 1/segments of its strip, so the mode is scaled to a largest
+  // joint change of 1/segments rad (a largest curvature change of 1 rad
+  // per strip length). Per joint, the pushes would bend a strip of 1000
+  // segments 50 times as far as one of 20, far past the snap.
+  const int segments = p0.model().discretization.segments;
+  mode /= joint_inf * segments;
   const VectorXd xe = energy_variables(p0, x_fold);
   const Multipliers lambda = tip_multipliers(p0, x_fold);
-  // The side along which the energy falls first (cubic at the fold).
-  constexpr double kProbe = 0.01;
-  const double lp = tr.lagrangian(t, xe + kProbe * mode, lambda);
-  const double lm = tr.lagrangian(t, xe - kProbe * mode, lambda);
-  const double first = lp <= lm ? 1.0 : -1.0;
-  const std::vector<std::pair<double, double>> pushes{{first, 0.01}, {first, 0.05}, {-first, 0.01},
-                                                      {-first, 0.05}, {first, 0.2},  {-first, 0.2}};
+  // The side to push first: the one the path was heading to. At the fold
+  // the stable branch it came along meets the unstable one, the tangent
+  // points from the first to the second, and at the fold's t the energy
+  // falls beyond the unstable side (the cubic's downhill). The tangent is
+  // along the mode there; where it is not (|cos| < 1/2), the side of lower
+  // Lagrangian at fixed multipliers (which ignores the closure's curvature,
+  // and chose the wrong side on every fold of the CLI's examples).
+  const double along = fold.tau.head(m).dot(mode.head(m)) / (fold.tau.head(m).norm() * mode.head(m).norm());
+  double first = along >= 0 ? 1.0 : -1.0;
+  if (!(std::abs(along) >= 0.5)) {
+    constexpr double kProbe = 0.2;
+    const double lp = tr.lagrangian(t, xe + kProbe * mode, lambda);
+    const double lm = tr.lagrangian(t, xe - kProbe * mode, lambda);
+    first = lp <= lm ? 1.0 : -1.0;
+  }
+  // [rad of curvature change times strip length]; at 20 segments a joint
+  // moves by 0.01, 0.05 and 0.2 rad.
+  const std::vector<std::pair<double, double>> pushes{{first, 0.2}, {first, 1.0}, {-first, 0.2},
+                                                      {-first, 1.0}, {first, 4.0}, {-first, 4.0}};
   const double fold_energy = describe_equilibrium(tr.problem_at(t), x_fold).energy;
+  // A snap starts at rest at the fold and loses energy on its way: a
+  // target of higher potential energy cannot be reached (the descent can
+  // end there from a push that climbed). Round-off of V: ~1e-12 of it.
+  const double energy_ceiling = fold_energy - 1e-12 * std::max(1.0, std::abs(fold_energy));
+  int climbed = 0;
   std::vector<std::string> solvers{opt.snap_solver};
   if (opt.snap_solver != "newton") solvers.push_back("newton");
   int tried = 0, converged = 0;
@@ -533,13 +558,19 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
       if (!tr.make_node(y, tr.t_row(), true, &node)) continue;
       if (!node.stable()) continue;
       if (tr.geometry_distance(y, fold.y) <= opt.snap_min_distance) continue;
+      const double target_energy = describe_equilibrium(tr.problem_at(t), x).energy;
+      if (!(target_energy < energy_ceiling)) {
+        ++climbed;
+        continue;
+      }
       out.found = true;
       out.target = node;
       std::ostringstream os;
       os << "snapped at t = " << t << " from the fold (reduced-Hessian eigenvalue " << mu << ", by " << how << ") to a stable equilibrium "
-         << "(margin " << node.analysis.stability_margin << ") found by " << name << " from a push of " << amount
-         << " rad along the critical mode; energy change "
-         << describe_equilibrium(tr.problem_at(t), x).energy - fold_energy << " J";
+         << "(margin " << node.analysis.stability_margin << ") found by " << name << " from a push along the critical mode of " << amount
+         << " rad of curvature change times strip length (largest joint change " << amount / segments
+         << " rad); energy change "
+         << target_energy - fold_energy << " J";
       out.message = os.str();
       return out;
     }
@@ -547,7 +578,8 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   std::ostringstream os;
   os << "no stable equilibrium to snap to at the fold t = " << t << ": " << tried << " descents from the fold state "
      << "pushed along the critical mode, " << converged << " converged, none to a stable equilibrium distinct from "
-     << "the fold";
+     << "the fold and of lower energy";
+  if (climbed > 0) os << " (" << climbed << " stable, distinct, but of higher energy than the fold: not reachable by a snap)";
   out.message = os.str();
   return out;
 }

@@ -100,9 +100,14 @@
 //    up to 1000 unknowns; the snap's message says which) by growing amounts
 //    and with both signs, the side of lower energy first. The first result
 //    that is an equilibrium at the fold's t to corrector_tolerance, is
-//    stable (analysis recomputed), and differs from the fold state by more
-//    than snap_min_distance (the largest change of a joint [rad], of the
-//    platform position [strip lengths] or of its angle [rad]) is taken. The
+//    stable (analysis recomputed), of lower potential energy than the fold
+//    state (a snap starts at rest and loses energy: a higher minimum cannot
+//    be reached), and differs from the fold state by more than
+//    snap_min_distance (the largest change of a joint times the segments
+//    per strip, i.e. of curvature times strip length [rad]; of the
+//    platform position [strip lengths]; or of its angle [rad]) is taken.
+//    The pushes are amounts of bending too (0.2, 1 and 4 rad of curvature
+//    change times strip length), so that they mean the same at every n. The
 //    continuation then restarts from it (a new branch, the tangent again
 //    towards increasing t). The target is a local energy minimum at the
 //    fold's inputs and load; which one, where several are reachable, is the
@@ -161,7 +166,7 @@ struct PathOptions {
   bool detect_branch_points = true;
   bool snap = true;                    // false: a fold ends the path (limit event)
   std::string snap_solver = default_snap_backend();  // energy minimiser for the snap (registry name)
-  double snap_min_distance = 1e-3;     // a snap target closer to the fold state (see above) is the fold state
+  double snap_min_distance = 1e-2;     // a snap target closer to the fold state (see above) is the fold state
 
   // False, with a reason naming the option and its value, when they cannot
   // be used (e.g. "steps must be >= 1 (got 0)").
