@@ -321,6 +321,32 @@ TEST(Cli, PathReportsTheFoldAndSnapOfACompressiveRamp) {
       EXPECT_TRUE(p.contains(key)) << key;
 }
 
+// --snap-solver picks the snap's descent: Newton's lands on the same
+// equilibrium as the default Ipopt's (both to the corrector's 1e-10; the
+// snap pose is compared to 1e-8); an unknown name is bad input, named.
+TEST(Cli, PathSnapSolverChoosesTheDescent) {
+  if (!ppcm::has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
+  const std::string ramp = "path --inputs -0.05,0.1,0,0,0.05,-0.1 --to-load 0.45,-9,0 --json";
+  auto snap_of = [](const nlohmann::json& j) {
+    for (const auto& e : j["events"])
+      if (e["type"] == "snap") return e;
+    return nlohmann::json();
+  };
+  const Outcome by_ipopt = run(ramp), by_newton = run(ramp + " --snap-solver newton");
+  ASSERT_EQ(by_ipopt.code, 0) << by_ipopt.err;
+  ASSERT_EQ(by_newton.code, 0) << by_newton.err;
+  const auto a = snap_of(nlohmann::json::parse(by_ipopt.out)), b = snap_of(nlohmann::json::parse(by_newton.out));
+  ASSERT_FALSE(a.is_null());
+  ASSERT_FALSE(b.is_null());
+  EXPECT_NE(a["message"].get<std::string>().find("found by ipopt"), std::string::npos) << a["message"];
+  EXPECT_NE(b["message"].get<std::string>().find("found by newton"), std::string::npos) << b["message"];
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(a["pose"][k].get<double>(), b["pose"][k].get<double>(), 1e-8) << k;
+  const Outcome bad = run(ramp + " --snap-solver simplex");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--snap-solver"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("simplex"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, ModesPathAndStartOptionsRefuseBadInput) {
   expect_refused("modes --inputs 0,0,0", "--inputs");
   expect_refused("modes " + kMirror + " --solver bogus", "'bogus'");

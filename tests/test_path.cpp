@@ -570,6 +570,38 @@ TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
   }
   EXPECT_FALSE(r.end.analysis.stable);
   EXPECT_EQ(r.end.report.status, SolveStatus::kUnstable);
+
+  // The sign test itself, on the points either side of the located branch
+  // point: bordered by dt (no fold: dt/ds > 0.1 above, so det M = +-det J_x),
+  // the O(n) factor's determinant sign flips, as the dense M's does.
+  int k = 0;
+  while (r.points[k].event != 0) ++k;
+  ASSERT_GT(k, 0);
+  ASSERT_LT(k + 1, static_cast<int>(r.points.size()));
+  int signs[2] = {0, 0};
+  for (const int side : {0, 1}) {
+    const PathPoint& pt = r.points[side == 0 ? k - 1 : k + 1];
+    SCOPED_TRACE("t = " + std::to_string(pt.t));
+    ForwardEquilibrium p(m, home, pt.load);
+    ForwardData d = p.make_data();
+    const int N = p.layout().size();
+    Eigen::MatrixXd Jx, Ju;
+    VectorXd res;
+    ASSERT_TRUE(p.evaluate_at(home, pt.state, &res, &Jx, &Ju, d));
+    const VectorXd g_t = p.load_jacobian(pt.state) * kFoldEndLoad;  // d/dt of the load t F1
+    VectorXd e_t = VectorXd::Zero(N + 1);
+    e_t(N) = 1.0;
+    Eigen::MatrixXd M(N + 1, N + 1);
+    M.topLeftCorner(N, N) = Jx;
+    M.col(N).head(N) = g_t;
+    M.row(N) = e_t.transpose();
+    BorderedFactor f;
+    ASSERT_TRUE(f.compute(p, d, pt.state, g_t, e_t, 1e-12));
+    ASSERT_FALSE(f.singular());
+    signs[side] = f.det_sign();
+    EXPECT_EQ(signs[side], dense_det_sign(M));
+  }
+  EXPECT_EQ(signs[0], -signs[1]);
 }
 
 TEST(Path, SingularStartAtHome) {

@@ -77,11 +77,11 @@ Deadline solve_deadline(const std::optional<std::string>& text) {
 
 namespace {
 
-void check_solver(const std::string& solver) {
+void check_solver(const std::string& solver, const char* flag = "--solver") {
   try {
     forward_backend(solver);
   } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--solver: ") + e.what());
+    throw UsageError(std::string(flag) + ": " + e.what());
   }
 }
 
@@ -188,6 +188,10 @@ void add_path_options(CLI::App* cmd, PathArgs& a) {
       ->type_name("U1");
   cmd->add_option("--to-load", a.to_load, "fx,fy,mz: the load at t = 1 [N, N, N m] (default F0)")->type_name("F1");
   cmd->add_option("--steps", a.steps, "nominal steps of the continuation, 1 to 100000 (default 50)")->type_name("N");
+  cmd->add_option("--snap-solver", a.snap_solver,
+                  "forward backend of the energy descent at a fold (default " + default_snap_backend() +
+                      "; newton is O(n), ipopt seconds at n = 1000): " + choices(forward_backend_names()))
+      ->type_name("NAME");
   add_time_limit_option(cmd, a.time_limit);
   add_start_options(cmd, a.start);
   cmd->footer("Needs --to-inputs, --to-load or both; the inputs and load move on the straight segment from t = 0 "
@@ -208,6 +212,10 @@ int run_path(const Model& model, const CommonOptions& common, const PathArgs& a,
   const Wrench f1 = a.to_load ? Wrench(parse_vector("--to-load", *a.to_load, 3)) : f0;
   PathOptions opt;
   if (a.steps) opt.steps = parse_int("--steps", *a.steps, 1, 100000);
+  if (a.snap_solver) {
+    check_solver(*a.snap_solver, "--snap-solver");
+    opt.snap_solver = *a.snap_solver;
+  }
   const Deadline deadline = solve_deadline(a.time_limit);
   const ForwardResult start = start_equilibrium(model, u0, f0, a.start, deadline);
   if (!deadline.none()) opt.time_limit_s = std::max(1e-3, deadline.remaining_s());

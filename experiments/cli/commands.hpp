@@ -64,6 +64,7 @@ struct PathArgs {
   std::optional<std::string> to_inputs;
   std::optional<std::string> to_load;
   std::optional<std::string> steps;
+  std::optional<std::string> snap_solver;
   std::optional<std::string> time_limit;
   StartArgs start;
 };
