@@ -179,6 +179,16 @@ int dense_det_sign(const Eigen::MatrixXd& M) {
   return sign;
 }
 
+// The dense bordered Jacobian [J_x, g_t; row^T] the O(n) factor stands for.
+Eigen::MatrixXd dense_bordered(const Eigen::MatrixXd& Jx, const VectorXd& g_t, const VectorXd& row) {
+  const Eigen::Index N = Jx.rows();
+  Eigen::MatrixXd M(N + 1, N + 1);
+  M.topLeftCorner(N, N) = Jx;
+  M.col(N).head(N) = g_t;
+  M.row(N) = row.transpose();
+  return M;
+}
+
 TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
   const Inputs du = make_inputs(0.3, -1.0, 0.2, 0.5, -0.4, 0.7);
   const Wrench dF(0.5, -3.0, 0.1);
@@ -202,10 +212,7 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
     VectorXd e_t = VectorXd::Zero(N + 1);
     e_t(N) = 1.0;
     for (const VectorXd& row : {VectorXd(c), VectorXd(-c), e_t}) {
-      Eigen::MatrixXd M(N + 1, N + 1);
-      M.topLeftCorner(N, N) = Jx;
-      M.col(N).head(N) = g_t;
-      M.row(N) = row.transpose();
+      const Eigen::MatrixXd M = dense_bordered(Jx, g_t, row);
       BorderedFactor f;
       ASSERT_TRUE(f.compute(p, d, s.x, g_t, row, 1e-12));
       ASSERT_FALSE(f.singular());
@@ -251,10 +258,7 @@ TEST(BorderedFactor, SolvesAndSignsAsTheDenseBorderedJacobian) {
   // round-off row by row (1e-12, as above).
   Eigen::MatrixXd Jx;
   ASSERT_TRUE(p.evaluate(x, &r, &Jx, d));
-  Eigen::MatrixXd M(N + 1, N + 1);
-  M.topLeftCorner(N, N) = Jx;
-  M.col(N).head(N) = g_t;
-  M.row(N) = e_t.transpose();
+  const Eigen::MatrixXd M = dense_bordered(Jx, g_t, e_t);
   VectorXd y0(N + 1);
   for (int i = 0; i <= N; ++i) y0(i) = std::sin(0.7 * i + 0.1);
   const VectorXd b = M * y0;
@@ -591,10 +595,7 @@ TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
     const VectorXd g_t = p.load_jacobian(pt.state) * kFoldEndLoad;  // d/dt of the load t F1
     VectorXd e_t = VectorXd::Zero(N + 1);
     e_t(N) = 1.0;
-    Eigen::MatrixXd M(N + 1, N + 1);
-    M.topLeftCorner(N, N) = Jx;
-    M.col(N).head(N) = g_t;
-    M.row(N) = e_t.transpose();
+    const Eigen::MatrixXd M = dense_bordered(Jx, g_t, e_t);
     BorderedFactor f;
     ASSERT_TRUE(f.compute(p, d, pt.state, g_t, e_t, 1e-12));
     ASSERT_FALSE(f.singular());
