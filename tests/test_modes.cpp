@@ -200,7 +200,7 @@ TEST(Modes, FindsBothMirrorImageStableModes) {
   for (size_t i = 2; i < r.modes.size(); ++i) {
     const Eigen::VectorXd m = mirrored_state(r.modes[i].state);
     const bool found = std::any_of(r.modes.begin(), r.modes.end(), [&](const ForwardResult& o) {
-      return same_equilibrium(layout(), o.state, m, 1e-8);
+      return same_equilibrium(man->model, o.state, m, 2e-7);
     });
     EXPECT_TRUE(found) << "mode " << i + 1 << " has no mirror image in the list";
   }
@@ -218,7 +218,7 @@ TEST(Modes, GuessPoseReturnsEachStableMode) {
     o.guess_pose = r.modes[i].shape->pose;
     const ForwardResult f = solve_forward(man, kMirrorInputs, Wrench::Zero(), o);
     ASSERT_TRUE(f.report.converged()) << "mode " << i + 1 << ": " << f.report.message;
-    EXPECT_TRUE(same_equilibrium(layout(), f.state, r.modes[i].state, 1e-8))
+    EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[i].state, 2e-7))
         << "mode " << i + 1 << ": from its pose solve_forward reached pose " << f.shape->pose.transpose()
         << ", the mode's pose is " << r.modes[i].shape->pose.transpose();
   }
@@ -294,7 +294,7 @@ TEST(Modes, ListIsConvergedDistinctAndOrdered) {
       for (size_t k = 0; k < i; ++k) {
         const double d = (joint_angles(m.state) - joint_angles(r.modes[k].state)).lpNorm<Eigen::Infinity>();
         EXPECT_GT(d, 1e-3) << c.name << ": modes " << k + 1 << " and " << i + 1;
-        EXPECT_FALSE(same_equilibrium(layout(), m.state, r.modes[k].state, o.duplicate_tolerance));
+        EXPECT_FALSE(same_equilibrium(man->model, m.state, r.modes[k].state, o.duplicate_tolerance));
       }
       // Stable first, then by increasing energy.
       if (i > 0) {
@@ -380,7 +380,7 @@ TEST(Modes, GuessedStatesAreStarts) {
   EXPECT_NE(seeds.message.find("deflation was switched off"), std::string::npos) << seeds.message;
   const auto has = [&](const ModesResult& r) {
     return std::any_of(r.modes.begin(), r.modes.end(),
-                       [&](const ForwardResult& m) { return same_equilibrium(layout(), m.state, unstable.state, 1e-8); });
+                       [&](const ForwardResult& m) { return same_equilibrium(man->model, m.state, unstable.state, 2e-7); });
   };
   EXPECT_FALSE(has(seeds));
   o.guess_states = {unstable.state};
@@ -389,6 +389,37 @@ TEST(Modes, GuessedStatesAreStarts) {
   EXPECT_TRUE(has(guessed));
   const auto it = std::find(guessed.found_by.begin(), guessed.found_by.end(), "guessed state 1");
   EXPECT_NE(it, guessed.found_by.end());
+}
+
+// The list does not depend on the discretisation: the duplicate rule and
+// the deflation's distance are in curvature change times strip length, not
+// in rad per joint (a joint spans 1/n of its strip).
+TEST(Modes, TheSameEquilibriaAtEveryResolution) {
+  auto at = [](int segments, const Inputs& u) {
+    Model model = default_model();
+    model.discretization.segments = segments;
+    return find_modes(make_manipulator(model), u, Wrench::Zero(), ModesOptions{});
+  };
+  // The docs' example: with weight 1 per joint the deflation stayed on far
+  // from every root and found 4 equilibria at n = 20, 6 at n = 320.
+  const ModesResult coarse = at(20, kMirrorInputs), fine = at(320, kMirrorInputs);
+  ASSERT_EQ(coarse.modes.size(), fine.modes.size()) << coarse.message << "\n" << fine.message;
+  EXPECT_GE(coarse.modes.size(), 6u) << coarse.message;  // as docs/cli.md shows
+  EXPECT_EQ(coarse.num_stable(), fine.num_stable());
+  // In the same order, with energies within the discretisation's O(1/n)
+  // (measured: 0.6 %, 1.1 %, 1.3 % for the three mirror pairs).
+  for (size_t i = 0; i < coarse.modes.size(); ++i) {
+    EXPECT_EQ(coarse.modes[i].analysis.stable, fine.modes[i].analysis.stable) << "mode " << i + 1;
+    EXPECT_NEAR(fine.modes[i].shape->energy, coarse.modes[i].shape->energy, 0.03 * coarse.modes[i].shape->energy)
+        << "mode " << i + 1;
+  }
+  // Two mirror-image stable modes 0.05 mm of outer-drive offset from the
+  // symmetric bifurcation at home: 1.9e-4 rad per joint apart at n = 20,
+  // 6e-6 at n = 640, where the rule of 1e-5 rad per joint merged them.
+  const Inputs near_home = make_inputs({-0.03995, 0.0, 0.0, 0.0, 0.03995, 0.0});
+  const ModesResult finest = at(640, near_home);
+  EXPECT_EQ(finest.num_stable(), 2) << finest.message;
+  EXPECT_EQ(at(20, near_home).num_stable(), 2);
 }
 
 TEST(Modes, LimitsAndOptions) {

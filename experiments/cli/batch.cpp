@@ -287,8 +287,7 @@ class Answerer {
   bool same(const Answer& a, const Answer& b) const {
     if (a.mode != b.mode || a.state.size() != b.state.size()) return false;
     if (s_.command == "forward")
-      return same_equilibrium(ForwardLayout{model_.passive_joints_per_limb()}, a.state, b.state,
-                              ModesOptions{}.duplicate_tolerance);
+      return same_equilibrium(model_, a.state, b.state, ModesOptions{}.duplicate_tolerance);
     return (scaled_inputs(Inputs(a.state), length_) - scaled_inputs(Inputs(b.state), length_)).lpNorm<Eigen::Infinity>() <=
            kSameInputs;
   }

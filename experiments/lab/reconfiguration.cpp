@@ -160,8 +160,8 @@ Edge check_edge(const std::shared_ptr<const Manipulator>& m, const Config& from,
   }
   // The continuation must arrive at the node's own equilibrium (the inputs
   // may hold several): the tolerance of find_modes' duplicates.
-  const ForwardLayout FL{m->model.passive_joints_per_limb()};
-  if (!r.end.has_equilibrium() || !same_equilibrium(FL, r.end.state, to.eq.state, 1e-5)) {
+  if (!r.end.has_equilibrium() ||
+      !same_equilibrium(m->model, r.end.state, to.eq.state, ModesOptions{}.duplicate_tolerance)) {
     e.why = "arrives at another equilibrium at the end inputs";
     return e;
   }

@@ -46,10 +46,9 @@ int ModesResult::num_stable() const {
                                         [](const ForwardResult& r) { return r.analysis.stable; }));
 }
 
-bool same_equilibrium(const ForwardLayout& layout, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                      double tolerance) {
-  const int n = 3 * layout.np;  // theta_1..3 are the first 3 np unknowns
-  return (a.head(n) - b.head(n)).lpNorm<Eigen::Infinity>() <= tolerance;
+bool same_equilibrium(const Model& model, const Eigen::VectorXd& a, const Eigen::VectorXd& b, double tolerance) {
+  const int m = 3 * model.passive_joints_per_limb();  // theta_1..3 are the first unknowns
+  return (a.head(m) - b.head(m)).lpNorm<Eigen::Infinity>() * model.discretization.segments <= tolerance;
 }
 
 namespace {
@@ -115,7 +114,15 @@ class ModeSearch {
       : backend_(backend), problem_(problem), opt_(opt), deflate_(deflate), t0_(t0) {
     const ForwardLayout& L = problem.layout();
     deflation_.weights = Eigen::VectorXd::Zero(L.size());
-    deflation_.weights.head(3 * L.np).setOnes();  // joint angles only
+    // Joint angles only, weighted by the segments per strip n: |d|_W^2 =
+    // sum over the joints of n dtheta^2 = sum over the strips of the mean
+    // over their joints of (n dtheta)^2, the squared change of curvature
+    // times strip length [rad^2]: the same for the same shapes at every n.
+    // With weight 1 per joint the distance between two shapes fell as
+    // 1/sqrt(n), and 1/|d|^2 (against the shift of 1) kept the deflation
+    // on far from every root: 4 equilibria instead of 6 at the docs'
+    // example at n = 20, and counts changing with n.
+    deflation_.weights.head(3 * L.np).setConstant(problem.model().discretization.segments);
     deflation_.power = 2.0;
     deflation_.shift = 1.0;
   }
@@ -203,7 +210,7 @@ class ModeSearch {
       return;
     }
     for (const Root& r : roots_)
-      if (same_equilibrium(problem_.layout(), r.state, x, opt_.duplicate_tolerance)) return;
+      if (same_equilibrium(problem_.model(), r.state, x, opt_.duplicate_tolerance)) return;
     polish.iterations += found.iterations;
     polish.time_s += found.time_s;
     roots_.push_back({x, polish, origin, continuation_steps});

@@ -19,8 +19,9 @@
 //             mode). 18 starts per equilibrium.
 //   every start is solved undeflated and, when the backend supports it and
 //   use_deflation is set, deflated with every root found so far removed
-//   (distance on the joint angles only: weight 1 there, 0 on the wrenches
-//   and the pose; power 2, shift 1). Rounds go on until a round adds no new
+//   (distance on the joint angles only: weight n, the segments per strip,
+//   there, so that it is a change of curvature times strip length at every
+//   n; 0 on the wrenches and the pose; power 2, shift 1). Rounds go on until a round adds no new
 //   equilibrium, or max_rounds / max_starts / time_limit_s is reached.
 //   For a continuation start the deflated solve starts from that start's
 //   first state: the beam-theory shapes at the straight pose with its bow,
@@ -29,15 +30,16 @@
 // the backend's tolerance, 1e-10 by default) and analysed with
 // equilibrium_result(require_stable = false), so unstable equilibria stay in
 // the list. Two states are the same equilibrium when their joint angles
-// agree to duplicate_tolerance (max-norm): see ModesOptions.
+// agree to duplicate_tolerance / segments (max-norm): see ModesOptions.
 //
 // The backend runs with seek_stable off (a saddle must stay a saddle).
 //
 // The list is what was found from these starts, not a proof that no other
 // equilibrium exists; ModesResult::message says so. Measured (default model,
 // n = 20, `newton`, one thread of the shared 2-core machine): 3 to 33 ms
-// for 26 to 152 starts, e.g. 25 ms and 116 starts for 6 equilibria at the
-// mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3).
+// for 26 to 152 starts in an older run; 6.4 ms and 116 starts for 6
+// equilibria at the mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3)
+// in the benchmark modes/newton/20 of the latest.
 #pragma once
 
 #include <array>
@@ -75,21 +77,25 @@ struct ModesOptions {
   double bow_angle = 0.2;
   // Sideways offset of the sway starts, in strip lengths (0: none).
   double sway = 0.1;
-  // Two states are one equilibrium when their joint angles agree to this,
-  // max-norm [rad]. A converged state has |r|_inf <= 1e-10. At a regular
-  // equilibrium that fixes the joint angles to ~|J^-1| 1e-10 (< 1e-8 rad
-  // here), so 1e-6 would do; but at a singular one (a fold, a bifurcation,
-  // the self-stressed straight strips of docs/model.md §14) Newton may stop
-  // anywhere within ~sqrt(1e-10) along the degenerate direction: at the
-  // straight home state under a 15 N compressive load, Newton from nearby
-  // starts stopped at states 2e-6 rad from it, each meeting the tolerance.
-  // Distinct equilibria found differ by far more: 0.02 rad or more on the
-  // tests' input sets, 2e-3 rad for the two mirror-image modes only 0.5 mm
-  // of outer-drive offset away from the symmetric bifurcation at home. So
-  // 1e-5 lies between. The wrenches are left out on purpose: where a
-  // self-stress is possible they are not unique while the shape is; the
-  // pose follows from the joint angles.
-  double duplicate_tolerance = 1e-5;
+  // Two states are one equilibrium when their joint angles agree to this
+  // divided by the segments per strip n, max-norm: an amount of curvature
+  // change times strip length [rad], so that it means the same at every n
+  // (a joint spans 1/n of its strip; in rad per joint the two mirror-image
+  // modes below merged from n = 1000 on). A converged state has |r|_inf <=
+  // 1e-10. At a regular equilibrium that fixes the joint angles to
+  // ~|J^-1| 1e-10 (< 1e-8 rad per joint at n = 20), so 2e-5 would do; but
+  // at a singular one (a fold, a bifurcation, the self-stressed straight
+  // strips of docs/model.md §14) Newton may stop anywhere within
+  // ~sqrt(1e-10) along the degenerate direction: at the straight home state
+  // under a 15 N compressive load, Newton from nearby starts stopped at
+  // states 2e-6 rad per joint (4e-5 here) from it at n = 20, each meeting
+  // the tolerance. Distinct equilibria found differ by far more: 0.4 or
+  // more on the tests' input sets, 0.04 for the two mirror-image modes only
+  // 0.5 mm of outer-drive offset away from the symmetric bifurcation at
+  // home. So 2e-4 (1e-5 rad per joint at n = 20) lies between. The wrenches
+  // are left out on purpose: where a self-stress is possible they are not
+  // unique while the shape is; the pose follows from the joint angles.
+  double duplicate_tolerance = 2e-4;
 
   // Continuation from the straight configuration (as in ForwardSolveOptions).
   double initial_step = 0.1;
@@ -163,9 +169,10 @@ ForwardResult solve_forward_with_bending(std::shared_ptr<const Manipulator> mani
                                          const Wrench& load, const std::array<int, 3>& bending,
                                          const ForwardSolveOptions& options);
 
-// True when a and b (forward layout, same model) are the same equilibrium:
-// joint angles within `tolerance`, max-norm (ModesOptions::duplicate_tolerance).
-bool same_equilibrium(const ForwardLayout& layout, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                      double tolerance);
+// True when a and b (forward layout of this model) are the same
+// equilibrium: their joint angles differ by at most tolerance / segments,
+// i.e. by `tolerance` rad of curvature times strip length
+// (ModesOptions::duplicate_tolerance).
+bool same_equilibrium(const Model& model, const Eigen::VectorXd& a, const Eigen::VectorXd& b, double tolerance);
 
 }  // namespace ppcm
