@@ -422,6 +422,26 @@ TEST(Modes, TheSameEquilibriaAtEveryResolution) {
   EXPECT_EQ(at(20, near_home).num_stable(), 2);
 }
 
+// Under a heavy compressive load at home the seeds find only the straight
+// saddle; the stable equilibrium (the platform turned over, 2.6 rad) is
+// where the energy falls from it. The descent start finds it: the one
+// solve_forward reaches (which descends from the saddle too), to 1e-8.
+TEST(Modes, DescentFromASaddleFindsTheStableStateBeyondIt) {
+  const auto man = default_manipulator();
+  const Inputs home = make_inputs({-0.04, 0.0, 0.0, 0.0, 0.04, 0.0});
+  const Wrench load(0.0, -15.0, 0.0);
+  const ModesResult r = find_modes(man, home, load, ModesOptions{});
+  ASSERT_GE(r.num_stable(), 1) << r.message;
+  EXPECT_NE(r.found_by[0].find("energy descent from mode"), std::string::npos) << r.found_by[0];
+  const ForwardResult f = solve_forward(man, home, load, ForwardSolveOptions{});
+  ASSERT_TRUE(f.report.converged()) << f.report.message;
+  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, 2e-7))
+      << "modes' stable pose " << r.modes[0].shape->pose.transpose() << ", forward's " << f.shape->pose.transpose();
+  EXPECT_GT(std::abs(r.modes[0].shape->pose(2)), 2.0);  // turned over
+  // And the saddle is still listed, unstable.
+  EXPECT_TRUE(std::any_of(r.modes.begin(), r.modes.end(), [](const ForwardResult& m) { return !m.analysis.stable; }));
+}
+
 TEST(Modes, LimitsAndOptions) {
   const auto man = default_manipulator();
   ModesOptions o;

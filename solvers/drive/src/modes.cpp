@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "ppcm/core/configuration.hpp"
+#include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/start_guess.hpp"
 #include "ppcm/solvers/registry.hpp"
 
@@ -90,7 +91,7 @@ Eigen::VectorXd flip_bows(const ForwardEquilibrium& problem, const Eigen::Vector
   return y;
 }
 
-enum class StartKind { kContinuation, kGuessState, kGuessPose, kFlipBeam, kFlipState, kSway };
+enum class StartKind { kContinuation, kGuessState, kGuessPose, kFlipBeam, kFlipState, kSway, kDescent };
 
 struct Origin {
   StartKind kind = StartKind::kContinuation;
@@ -109,9 +110,10 @@ struct Root {
 
 class ModeSearch {
  public:
-  ModeSearch(ForwardBackend& backend, const ForwardEquilibrium& problem, const ModesOptions& opt, bool deflate,
-             Clock::time_point t0)
-      : backend_(backend), problem_(problem), opt_(opt), deflate_(deflate), t0_(t0) {
+  // descender: the same backend with seek_stable (null: no descents).
+  ModeSearch(ForwardBackend& backend, ForwardBackend* descender, const ForwardEquilibrium& problem,
+             const ModesOptions& opt, bool deflate, Clock::time_point t0)
+      : backend_(backend), descender_(descender), problem_(problem), opt_(opt), deflate_(deflate), t0_(t0) {
     const ForwardLayout& L = problem.layout();
     deflation_.weights = Eigen::VectorXd::Zero(L.size());
     // Joint angles only, weighted by the segments per strip n: |d|_W^2 =
@@ -183,6 +185,18 @@ class ModeSearch {
     deflated_solve(x0, origin);
   }
 
+  // An energy descent from a saddle along its critical mode, to the minimum
+  // it falls to: under a heavy load the only stable equilibria can lie far
+  // from every seed (the platform turned over), while the saddles are found.
+  void descent(const Eigen::VectorXd& saddle, const Origin& origin) {
+    if (!descender_) return;
+    ++starts_;
+    Eigen::VectorXd x = saddle;
+    SolveReport rep = descender_->solve(problem_, &x);
+    if (rep.converged()) add_root(x, rep, origin, 0);
+    else note_failure(rep);
+  }
+
   const std::vector<Root>& roots() const { return roots_; }
   int starts() const { return starts_; }
   int deflated_solves() const { return deflated_; }
@@ -220,6 +234,7 @@ class ModeSearch {
   void note_failure(const SolveReport& rep) { last_failure_ = rep; }
 
   ForwardBackend& backend_;
+  ForwardBackend* descender_;
   const ForwardEquilibrium& problem_;
   const ModesOptions& opt_;
   bool deflate_;
@@ -249,6 +264,9 @@ std::string describe_origin(const Origin& o, const std::vector<int>& position_of
     case StartKind::kFlipState:
       os << "mode " << position_of_root[o.index] + 1 << " with its bows set to " << signs_text(o.signs);
       break;
+    case StartKind::kDescent:
+      os << "energy descent from mode " << position_of_root[o.index] + 1 << " (a saddle) along its critical mode";
+      break;
     case StartKind::kSway:
       os << "beam-theory shapes at the pose of mode " << position_of_root[o.index] + 1 << " swayed towards "
          << (o.signs[0] > 0 ? "+x" : "-x");
@@ -275,6 +293,9 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   ForwardBackendOptions backend_options = opt.backend ? *opt.backend : forward_backend(opt.solver).defaults;
   backend_options.seek_stable = false;
   std::unique_ptr<ForwardBackend> backend = make_forward_backend(opt.solver, backend_options);
+  // And the same backend descending from a saddle, for the descent starts.
+  backend_options.seek_stable = true;
+  std::unique_ptr<ForwardBackend> descender = make_forward_backend(opt.solver, backend_options);
   const Model& model = manipulator->model;
   ForwardEquilibrium problem(manipulator, inputs, load);
   for (size_t i = 0; i < opt.guess_states.size(); ++i)
@@ -291,7 +312,7 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   result.load = load;
   result.solver = backend->name();
   result.deflation_used = opt.use_deflation && backend->supports_deflation();
-  ModeSearch search(*backend, problem, opt, result.deflation_used, t0);
+  ModeSearch search(*backend, descender.get(), problem, opt, result.deflation_used, t0);
 
   // Round 0: continuations from the straight configuration, then the guesses.
   std::string continuation_note;
@@ -326,6 +347,9 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
     for (size_t k = frontier_begin; k < frontier_end && search.may_start(); ++k) {
       const Eigen::VectorXd root = search.roots()[k].state;  // copy: roots() grows
       const Pose pose = root.segment<3>(problem.layout().pose());
+      if (!analyze_forward_state(problem, root).stable)
+        search.descent(root, {StartKind::kDescent, {1, 1, 1}, 0, static_cast<int>(k), false});
+      if (!search.may_start()) break;
       for (const Signs& s : kBowPatterns) {
         if (!search.may_start()) break;
         Eigen::VectorXd x0 = guess_state(problem, pose);

@@ -16,7 +16,10 @@
 //             bow_angle): each strip bowing either way (docs/model.md §11). Then
 //             two sway starts: the beam-theory shapes at its pose shifted
 //             by +-sway strip lengths along x (the strips' other buckling
-//             mode). 18 starts per equilibrium.
+//             mode). 18 starts per equilibrium; for an unstable one first
+//             an energy descent from it (the backend with seek_stable)
+//             along its critical mode, to the minimum it falls to (only
+//             for backends that seek stability; `newton` does).
 //   every start is solved undeflated and, when the backend supports it and
 //   use_deflation is set, deflated with every root found so far removed
 //   (distance on the joint angles only: weight n, the segments per strip,
@@ -37,7 +40,7 @@
 // The list is what was found from these starts, not a proof that no other
 // equilibrium exists; ModesResult::message says so. Measured (default model,
 // n = 20, `newton`, one thread of the shared 2-core machine): 3 to 33 ms
-// for 26 to 152 starts in an older run; 6.4 ms and 116 starts for 6
+// for 26 to 152 starts in an older run; 6.4 ms and 116 starts (120 with the descents) for 6
 // equilibria at the mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3)
 // in the benchmark modes/newton/20 of the latest.
 #pragma once
