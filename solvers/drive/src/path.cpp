@@ -123,12 +123,14 @@ class Tracer {
       : problem_(manipulator, u0, F0), u0_(u0), du_(u1 - u0), F0_(F0), dF_(F1 - F0), opt_(options) {
     n_ = problem_.layout().size();
     data_ = problem_.make_data();
-    // Natural scales of the unknowns (path.hpp): joints 1 rad, forces EI/L^2,
-    // moments EI/L, platform position L, angle 1 rad.
+    // Natural scales of the unknowns (path.hpp): joints sqrt(20 / n) rad,
+    // forces EI/L^2, moments EI/L, platform position L, angle 1 rad.
     const ForwardLayout& L = problem_.layout();
     const StripProperties& strip = manipulator->model.strips[0];
     const double len = strip.length, EI = strip.bending_stiffness();
+    constexpr double kReferenceSegments = 20;  // the default model's
     scale_ = VectorXd::Ones(n_);
+    scale_.head(3 * L.np).setConstant(std::sqrt(kReferenceSegments / manipulator->model.discretization.segments));
     for (int j = 0; j < kNumLimbs; ++j) {
       scale_(L.wrench(j)) = scale_(L.wrench(j) + 1) = kWrenchScale * EI / (len * len);
       scale_(L.wrench(j) + 2) = kWrenchScale * EI / len;

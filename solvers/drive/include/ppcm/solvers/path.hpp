@@ -11,8 +11,12 @@
 // unknowns; 6n + 12 with axial joints), continued in the arclength s of the
 // metric
 //   ds^2 = ( |D dx|^2 + dt^2 ) / 2,   D = c diag(1/scale),
-// scale = 1 rad for joints, L for the platform position, 1 rad for its
-// angle, and 100 EI/L^2 for tip forces, 100 EI/L for their moments (the
+// scale = sqrt(20 / n) rad for joints (n segments per strip: the joints
+// then weigh as the strips' change of curvature times length, the same at
+// every n, and as 1 rad per joint at the default n = 20; with 1 rad per
+// joint their share of |D dx| fell as 1/sqrt(n)), L for the platform
+// position, 1 rad for its angle, and 100 EI/L^2 for tip forces, 100 EI/L
+// for their moments (the
 // wrenches follow the geometry and weigh little: their internal, self-stress
 // part can change by many EI/L^2 while the shape barely moves), with c
 // chosen so that the start's tangent has |D dx/dt| = 1. So s is measured in
