@@ -24,8 +24,9 @@
 //   use_deflation is set, deflated with every root found so far removed
 //   (distance on the joint angles only: weight n, the segments per strip,
 //   there, so that it is a change of curvature times strip length at every
-//   n; 0 on the wrenches and the pose; power 2, shift 1). Rounds go on until a round adds no new
-//   equilibrium, or max_rounds / max_starts / time_limit_s is reached.
+//   n; 0 on the wrenches and the pose; power 2, shift 1). Rounds go on
+//   until a round adds no new equilibrium, or max_rounds / max_starts /
+//   time_limit_s is reached.
 //   For a continuation start the deflated solve starts from that start's
 //   first state: the beam-theory shapes at the straight pose with its bow,
 //   at the asked inputs and load.
@@ -40,9 +41,10 @@
 // The list is what was found from these starts, not a proof that no other
 // equilibrium exists; ModesResult::message says so. Measured (default model,
 // n = 20, `newton`, one thread of the shared 2-core machine): 3 to 33 ms
-// for 26 to 152 starts in an older run; 6.4 ms and 116 starts (120 with the descents) for 6
-// equilibria at the mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3)
-// in the benchmark modes/newton/20 of the latest.
+// for 26 to 152 starts in an older run; in the latest, 6.4 ms and 116
+// starts (120 with the descents since) for 6 equilibria at the
+// mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3), benchmark
+// modes/newton/20.
 #pragma once
 
 #include <array>
@@ -84,7 +86,7 @@ struct ModesOptions {
   // divided by the segments per strip n, max-norm: an amount of curvature
   // change times strip length [rad], so that it means the same at every n
   // (a joint spans 1/n of its strip; in rad per joint the two mirror-image
-  // modes below merged from n = 1000 on). A converged state has |r|_inf <=
+  // modes below merged from n = 640 on). A converged state has |r|_inf <=
   // 1e-10. At a regular equilibrium that fixes the joint angles to
   // ~|J^-1| 1e-10 (< 1e-8 rad per joint at n = 20), so 2e-5 would do; but
   // at a singular one (a fold, a bifurcation, the self-stressed straight

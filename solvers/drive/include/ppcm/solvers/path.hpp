@@ -102,7 +102,9 @@
 //    orthonormal basis of the closure's tangent space; in O(n) by its
 //    inertia counts, for a near-perfect column by a dense eigendecomposition
 //    up to 1000 unknowns; the snap's message says which) by growing amounts
-//    and with both signs, the side of lower energy first. The first result
+//    and with both signs, first towards where the path was heading (its
+//    tangent at the fold: beyond the unstable branch, where the energy
+//    falls). The first result
 //    that is an equilibrium at the fold's t to corrector_tolerance, is
 //    stable (analysis recomputed), of lower potential energy than the fold
 //    state (a snap starts at rest and loses energy: a higher minimum cannot
