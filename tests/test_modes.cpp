@@ -406,8 +406,10 @@ TEST(Modes, TheSameEquilibriaAtEveryResolution) {
   ASSERT_EQ(coarse.modes.size(), fine.modes.size()) << coarse.message << "\n" << fine.message;
   EXPECT_GE(coarse.modes.size(), 6u) << coarse.message;  // as docs/cli.md shows
   EXPECT_EQ(coarse.num_stable(), fine.num_stable());
-  // In the same order, with energies within the discretisation's O(1/n)
-  // (measured: 0.6 %, 1.1 %, 1.3 % for the three mirror pairs).
+  // Stability and energy in the list's order, the energies within the
+  // discretisation's O(1/n) (measured: 0.6 %, 1.1 %, 1.3 % for the three
+  // mirror pairs; which of a pair comes first may differ, their energies
+  // are equal).
   for (size_t i = 0; i < coarse.modes.size(); ++i) {
     EXPECT_EQ(coarse.modes[i].analysis.stable, fine.modes[i].analysis.stable) << "mode " << i + 1;
     EXPECT_NEAR(fine.modes[i].shape->energy, coarse.modes[i].shape->energy, 0.03 * coarse.modes[i].shape->energy)
@@ -423,21 +425,29 @@ TEST(Modes, TheSameEquilibriaAtEveryResolution) {
 }
 
 // Under a heavy compressive load at home the seeds find only the straight
-// saddle; the stable equilibrium (the platform turned over, 2.6 rad) is
-// where the energy falls from it. The descent start finds it: the one
-// solve_forward reaches (which descends from the saddle too), to 1e-8.
+// saddle; the stable equilibria (the platform turned over, 2.6 rad, either
+// way) are where the energy falls from it. The descent starts find both:
+// one is the equilibrium solve_forward reaches (which descends from the
+// saddle too), to 1e-8, the other its mirror image.
 TEST(Modes, DescentFromASaddleFindsTheStableStateBeyondIt) {
   const auto man = default_manipulator();
   const Inputs home = make_inputs({-0.04, 0.0, 0.0, 0.0, 0.04, 0.0});
   const Wrench load(0.0, -15.0, 0.0);
   const ModesResult r = find_modes(man, home, load, ModesOptions{});
-  ASSERT_GE(r.num_stable(), 1) << r.message;
-  EXPECT_NE(r.found_by[0].find("energy descent from mode"), std::string::npos) << r.found_by[0];
+  ASSERT_EQ(r.num_stable(), 2) << r.message;
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NE(r.found_by[i].find("energy descent from mode"), std::string::npos) << r.found_by[i];
+    EXPECT_GT(std::abs(r.modes[i].shape->pose(2)), 2.0);  // turned over
+  }
+  const Pose a = r.modes[0].shape->pose, b = r.modes[1].shape->pose;
+  EXPECT_NEAR(a(0), -b(0), 1e-9);  // mirror images
+  EXPECT_NEAR(a(1), b(1), 1e-9);
+  EXPECT_NEAR(a(2), -b(2), 1e-9);
   const ForwardResult f = solve_forward(man, home, load, ForwardSolveOptions{});
   ASSERT_TRUE(f.report.converged()) << f.report.message;
-  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, 2e-7))
-      << "modes' stable pose " << r.modes[0].shape->pose.transpose() << ", forward's " << f.shape->pose.transpose();
-  EXPECT_GT(std::abs(r.modes[0].shape->pose(2)), 2.0);  // turned over
+  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, 2e-7) ||
+              same_equilibrium(man->model, f.state, r.modes[1].state, 2e-7))
+      << "forward's pose " << f.shape->pose.transpose() << " is not in the list";
   // And the saddle is still listed, unstable.
   EXPECT_TRUE(std::any_of(r.modes.begin(), r.modes.end(), [](const ForwardResult& m) { return !m.analysis.stable; }));
 }

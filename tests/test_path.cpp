@@ -576,10 +576,11 @@ TEST(Path, SymmetricSwayBucklingIsABranchPoint) {
   EXPECT_EQ(r.end.report.status, SolveStatus::kUnstable);
 
   // The sign test itself, on the points either side of the located branch
-  // point: bordered by dt (no fold: dt/ds > 0.1 above, so det M = +-det J_x),
-  // the O(n) factor's determinant sign flips, as the dense M's does.
+  // point: bordered by the row dt, det M = +-det J_x, whose sign flips where
+  // one eigenvalue of J_x crosses zero. The O(n) factor's determinant sign
+  // flips there, as the dense M's does.
   int k = 0;
-  while (r.points[k].event != 0) ++k;
+  while (k < static_cast<int>(r.points.size()) && r.points[k].event != 0) ++k;
   ASSERT_GT(k, 0);
   ASSERT_LT(k + 1, static_cast<int>(r.points.size()));
   int signs[2] = {0, 0};

@@ -188,13 +188,27 @@ class ModeSearch {
   // An energy descent from a saddle along its critical mode, to the minimum
   // it falls to: under a heavy load the only stable equilibria can lie far
   // from every seed (the platform turned over), while the saddles are found.
+  // The descent takes the first downhill side of the mode; the other side
+  // is tried from the saddle's reflection of the minimum found,
+  // 2 saddle - minimum (the mirror image of it where the saddle is
+  // symmetric: at home under a compressive load, the platform turned over
+  // the other way).
   void descent(const Eigen::VectorXd& saddle, const Origin& origin) {
     if (!descender_) return;
     ++starts_;
     Eigen::VectorXd x = saddle;
     SolveReport rep = descender_->solve(problem_, &x);
-    if (rep.converged()) add_root(x, rep, origin, 0);
-    else note_failure(rep);
+    if (!rep.converged()) {
+      note_failure(rep);
+      return;
+    }
+    add_root(x, rep, origin, 0);
+    if (same_equilibrium(problem_.model(), x, saddle, opt_.duplicate_tolerance) || !may_start()) return;
+    ++starts_;
+    Eigen::VectorXd y = 2 * saddle - x;
+    SolveReport other = descender_->solve(problem_, &y);
+    if (other.converged()) add_root(y, other, origin, 0);
+    else note_failure(other);
   }
 
   const std::vector<Root>& roots() const { return roots_; }

@@ -448,17 +448,6 @@ class Tracer {
     return Z * eig.eigenvectors().col(0);
   }
 
-  // The Lagrangian V - lambda . c at energy variables xe (to pick the side
-  // of the critical mode along which the energy falls).
-  double lagrangian(double t, const VectorXd& xe, const Multipliers& lambda) {
-    const ForwardEquilibrium& p = problem_at(t);
-    EnergyEquilibrium energy(p.manipulator(), p.inputs(), p.load());
-    EnergyData d = energy.make_data();
-    VectorXd c;
-    if (!energy.evaluate_constraints(xe, &c, d)) return std::numeric_limits<double>::infinity();
-    return energy.energy(xe) - lambda.dot(c);
-  }
-
  private:
   ForwardEquilibrium problem_;
   Inputs u0_, du_;
@@ -494,14 +483,25 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   const int n = tr.n();
   const double t = fold.t();
   const VectorXd x_fold = fold.y.head(n);
-  double mu = 0.0;
+  // The reduced Hessian's smallest eigenvalue there, for the message.
+  double mu = NAN;
   std::string how;
-  VectorXd mode = tr.critical_mode(t, x_fold, &mu, &how);
+  tr.critical_mode(t, x_fold, &mu, &how);
+  // The pushes go along the fold's tangent. At the located fold dt/ds = 0
+  // (to the bracket), so its state part is J_x's null vector: its joints
+  // and pose are the critical mode, and it points where the path was
+  // heading. The stable branch it came along meets the unstable one there,
+  // and at the fold's t the energy falls beyond the unstable side (the
+  // cubic's downhill): that side first. No eigensolver is needed, and the
+  // structured eigenpair is off where the axial stiffness of the strips
+  // dwarfs their bending (with axial compliance at n = 20: 0.64 for an
+  // eigenvalue of -2e-8, and a mode at |cos| = 0.75 from the null vector).
   const ForwardEquilibrium& p0 = tr.problem_at(t);
   const int m = 3 * p0.layout().np;
-  const double joint_inf = mode.size() == 0 ? 0.0 : mode.head(m).lpNorm<Eigen::Infinity>();
+  VectorXd mode = energy_variables(p0, fold.tau.head(n));
+  const double joint_inf = mode.head(m).lpNorm<Eigen::Infinity>();
   if (!(joint_inf > 0) || !mode.allFinite()) {
-    out.message = "the critical mode at the fold could not be computed (by " + how + ")";
+    out.message = "the fold's tangent moves no joint: no direction to push the fold state along";
     return out;
   }
   // The pushes are amounts of bending, not of one joint's angle: a joint
@@ -513,21 +513,7 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   mode /= joint_inf * segments;
   const VectorXd xe = energy_variables(p0, x_fold);
   const Multipliers lambda = tip_multipliers(p0, x_fold);
-  // The side to push first: the one the path was heading to. At the fold
-  // the stable branch it came along meets the unstable one, the tangent
-  // points from the first to the second, and at the fold's t the energy
-  // falls beyond the unstable side (the cubic's downhill). The tangent is
-  // along the mode there; where it is not (|cos| < 1/2), the side of lower
-  // Lagrangian at fixed multipliers (which ignores the closure's curvature,
-  // and chose the wrong side on every fold of the CLI's examples).
-  const double along = fold.tau.head(m).dot(mode.head(m)) / (fold.tau.head(m).norm() * mode.head(m).norm());
-  double first = along >= 0 ? 1.0 : -1.0;
-  if (!(std::abs(along) >= 0.5)) {
-    constexpr double kProbe = 0.2;
-    const double lp = tr.lagrangian(t, xe + kProbe * mode, lambda);
-    const double lm = tr.lagrangian(t, xe - kProbe * mode, lambda);
-    first = lp <= lm ? 1.0 : -1.0;
-  }
+  constexpr double first = 1.0;
   // [rad of curvature change times strip length]; at 20 segments a joint
   // moves by 0.01, 0.05 and 0.2 rad.
   const std::vector<std::pair<double, double>> pushes{{first, 0.2}, {first, 1.0}, {-first, 0.2},

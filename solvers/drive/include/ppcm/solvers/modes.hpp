@@ -18,8 +18,10 @@
 //             by +-sway strip lengths along x (the strips' other buckling
 //             mode). 18 starts per equilibrium; for an unstable one first
 //             an energy descent from it (the backend with seek_stable)
-//             along its critical mode, to the minimum it falls to (only
-//             for backends that seek stability; `newton` does).
+//             along its critical mode, to the minimum it falls to, and one
+//             more from 2 saddle - that minimum, for the other side (a
+//             backend that does not seek stability, unlike `newton`,
+//             returns the saddle: one start spent, nothing added).
 //   every start is solved undeflated and, when the backend supports it and
 //   use_deflation is set, deflated with every root found so far removed
 //   (distance on the joint angles only: weight n, the segments per strip,
@@ -41,10 +43,10 @@
 // The list is what was found from these starts, not a proof that no other
 // equilibrium exists; ModesResult::message says so. Measured (default model,
 // n = 20, `newton`, one thread of the shared 2-core machine): 3 to 33 ms
-// for 26 to 152 starts in an older run; in the latest, 6.4 ms and 116
-// starts (120 with the descents since) for 6 equilibria at the
-// mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04, 0.3), benchmark
-// modes/newton/20.
+// for 26 to 152 starts in an older run; in the latest, 9.7 ms and 124
+// starts (6.4 ms and 116 before the descents from saddles) for 6
+// equilibria at the mirror-symmetric inputs (-0.04, -0.3, 0, 0, 0.04,
+// 0.3), benchmark modes/newton/20.
 #pragma once
 
 #include <array>

@@ -48,7 +48,7 @@
 //    fold; the snap's energy descent costs what its backend does (ipopt's
 //    grows faster than n: seconds at n = 1000). Measured on the
 //    development machine (2 shared cores), loading (-0.04, -0.3, 0, 0,
-//    0.04, 0.3) from 0 to (0, -6 N, 0), 53 points with 3-4 corrector
+//    0.04, 0.3) from 0 to (0, -6 N, 0), 54 points with 3-4 corrector
 //    iterations each, the stability analysis included: 0.07 ms per point at
 //    n = 20, 1.1 ms at n = 1000, 6 ms at n = 5000;
 //  - step control: a step is refused (and halved) when the corrector fails,
@@ -97,14 +97,16 @@
 //    t only increases physically. The platform snaps, at the fold's t, to
 //    another stable equilibrium: it is searched by energy descent (the
 //    `snap_solver` backend, an energy minimiser, then damped Newton) from
-//    the fold state pushed along the critical mode (the eigenvector of the
-//    smallest eigenvalue of the full reduced Hessian Z^T H Z, Z an
-//    orthonormal basis of the closure's tangent space; in O(n) by its
-//    inertia counts, for a near-perfect column by a dense eigendecomposition
-//    up to 1000 unknowns; the snap's message says which) by growing amounts
-//    and with both signs, first towards where the path was heading (its
-//    tangent at the fold: beyond the unstable branch, where the energy
-//    falls). The first result
+//    the fold state pushed along the critical mode by growing amounts and
+//    with both signs, first towards where the path was heading (beyond the
+//    unstable branch, where the energy falls). The critical mode is the
+//    fold's tangent: dt/ds = 0 there, so its joints and pose are the null
+//    vector of the reduced Hessian Z^T H Z (Z an orthonormal basis of the
+//    closure's tangent space). The message gives that Hessian's smallest
+//    eigenvalue (in O(n) by its inertia counts; for a near-perfect column
+//    by a dense eigendecomposition up to 1000 unknowns; it says which; with
+//    axial compliance the O(n) value is off, e.g. 0.64 for -2e-8, as the
+//    axial stiffness dwarfs the bending). The first result
 //    that is an equilibrium at the fold's t to corrector_tolerance, is
 //    stable (analysis recomputed), of lower potential energy than the fold
 //    state (a snap starts at rest and loses energy: a higher minimum cannot
