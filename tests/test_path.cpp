@@ -285,8 +285,8 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
   const PathEvent& snap = r.events[1];
   ASSERT_EQ(fold.type, PathEventType::kFold);
   ASSERT_EQ(snap.type, PathEventType::kSnap);
-  // Its critical mode by the O(n) inertia counts, not the dense fallback.
-  EXPECT_NE(snap.message.find("by inertia counts)"), std::string::npos) << snap.message;
+  // The message reports the fold's margin (zero there, to the bracket).
+  EXPECT_NE(snap.message.find("from the fold (stability margin "), std::string::npos) << snap.message;
   EXPECT_EQ(snap.t, fold.t);
   EXPECT_TRUE(snap.load.isApprox(fold.load));
 
@@ -436,9 +436,8 @@ TEST(Path, FoldWithoutSnapEndsInLimit) {
   EXPECT_EQ(short_run.events.back().t, short_run.points.back().t);
 }
 
-// The critical mode the snap is pushed along, at the fold the path
-// locates: the structured smallest eigenpair (O(n), what the tracer uses)
-// against the dense reduced Hessian's.
+// At the fold the path locates: the structured smallest eigenpair of the
+// reduced Hessian (O(n)) against the dense one's.
 TEST(Path, CriticalModeAtTheFoldIsTheDenseReducedHessians) {
   auto m = default_manipulator();
   ForwardResult start = start_at(m, kFoldInputs, Wrench::Zero());

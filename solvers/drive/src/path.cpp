@@ -11,14 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/QR>
-
 #include "ppcm/core/configuration.hpp"
-#include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/equilibrium_analysis.hpp"
 #include "ppcm/problems/equilibrium_shape.hpp"
-#include "ppcm/problems/reduced_energy_hessian.hpp"
 #include "ppcm/problems/state_conversion.hpp"
 #include "ppcm/solvers/registry.hpp"
 
@@ -76,10 +71,6 @@ using Eigen::VectorXd;
 // Reciprocal condition (of the equilibrated matrix) below which the solve is
 // minimum-norm, as the Newton backends.
 constexpr double kSingularRcond = 1e-12;
-// The dense critical mode (an N x N Q and an eigendecomposition, O(N^3))
-// only up to this many unknowns (n = 332 segments): about a second there,
-// where n = 1000 took 0.4 GB and n = 5000 would take hours.
-constexpr int kDenseModeLimit = 1000;
 // The tip wrenches (the closure's multipliers) weigh less in the metric than
 // the geometry: they follow it, and the internal (self-stress) part of them
 // can vary by many EI/L^2 on input paths while the shape barely changes.
@@ -406,48 +397,6 @@ class Tracer {
     return false;
   }
 
-  // The critical mode at the state x (energy variables theta, pose): the
-  // eigenvector of the smallest eigenvalue of Z^T H Z, and how it was found
-  // (for the snap's message). In O(n) by ReducedEnergyHessian where its
-  // structure holds. Nearly straight, nearly parallel strips (a near-perfect
-  // column) are refused there: the dense eigendecomposition then, up to
-  // kDenseModeLimit unknowns; beyond, the structured one with those strips
-  // taken as straight (a problem within 1e-6 of this one). Empty where none
-  // could be computed.
-  VectorXd critical_mode(double t, const VectorXd& x, double* eigenvalue, std::string* how) {
-    const ForwardEquilibrium& p = problem_at(t);
-    EnergyEquilibrium energy(p.manipulator(), p.inputs(), p.load());
-    const VectorXd xe = energy_variables(p, x);
-    const Multipliers lambda = tip_multipliers(p, x);
-    EnergyData d = energy.make_data();
-    energy.evaluate_constraints(xe, nullptr, d);
-    ReducedEnergyHessian reduced;
-    VectorXd mode;
-    if (reduced.prepare(energy, xe, lambda, d) && reduced.smallest_eigenpair(&mode, eigenvalue)) {
-      *how = "inertia counts";
-      return mode;
-    }
-    if (xe.size() > kDenseModeLimit) {
-      *how = "inertia counts, nearly parallel strips taken as straight";
-      if (reduced.prepare(energy, xe, lambda, d, true) && reduced.smallest_eigenpair(&mode, eigenvalue)) return mode;
-      return VectorXd();
-    }
-    *how = "dense eigendecomposition";
-    MatrixXd A, H;
-    energy.constraint_jacobian(d, &A);
-    energy.lagrangian_hessian(xe, lambda, 1.0, d, &H);
-    Eigen::ColPivHouseholderQR<MatrixXd> qr(A.transpose());
-    qr.setThreshold(1e-10);
-    const int r = static_cast<int>(qr.rank());
-    const MatrixXd Q = qr.householderQ();
-    const MatrixXd Z = Q.rightCols(Q.cols() - r);
-    MatrixXd Hr = Z.transpose() * H * Z;
-    Hr = 0.5 * (Hr + Hr.transpose());
-    Eigen::SelfAdjointEigenSolver<MatrixXd> eig(Hr);
-    *eigenvalue = eig.eigenvalues()(0);
-    return Z * eig.eigenvectors().col(0);
-  }
-
  private:
   ForwardEquilibrium problem_;
   Inputs u0_, du_;
@@ -483,10 +432,6 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   const int n = tr.n();
   const double t = fold.t();
   const VectorXd x_fold = fold.y.head(n);
-  // The reduced Hessian's smallest eigenvalue there, for the message.
-  double mu = NAN;
-  std::string how;
-  tr.critical_mode(t, x_fold, &mu, &how);
   // The pushes go along the fold's tangent. At the located fold dt/ds = 0
   // (to the bracket), so its state part is J_x's null vector: its joints
   // and pose are the critical mode, and it points where the path was
@@ -513,11 +458,10 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
   mode /= joint_inf * segments;
   const VectorXd xe = energy_variables(p0, x_fold);
   const Multipliers lambda = tip_multipliers(p0, x_fold);
-  constexpr double first = 1.0;
-  // [rad of curvature change times strip length]; at 20 segments a joint
-  // moves by 0.01, 0.05 and 0.2 rad.
-  const std::vector<std::pair<double, double>> pushes{{first, 0.2}, {first, 1.0}, {-first, 0.2},
-                                                      {-first, 1.0}, {first, 4.0}, {-first, 4.0}};
+  // (sign along the tangent, amount [rad of curvature change times strip
+  // length]); at 20 segments a joint moves by 0.01, 0.05 and 0.2 rad.
+  const std::vector<std::pair<double, double>> pushes{{+1, 0.2}, {+1, 1.0}, {-1, 0.2},
+                                                      {-1, 1.0}, {+1, 4.0}, {-1, 4.0}};
   const double fold_energy = describe_equilibrium(tr.problem_at(t), x_fold).energy;
   // A snap starts at rest at the fold and loses energy on its way: a
   // target of higher potential energy cannot be reached (the descent can
@@ -554,7 +498,8 @@ Snap find_snap(Tracer& tr, const Node& fold, const PathOptions& opt, const Deadl
       out.found = true;
       out.target = node;
       std::ostringstream os;
-      os << "snapped at t = " << t << " from the fold (reduced-Hessian eigenvalue " << mu << ", by " << how << ") to a stable equilibrium "
+      os << "snapped at t = " << t << " from the fold (stability margin " << fold.analysis.stability_margin
+         << ") to a stable equilibrium "
          << "(margin " << node.analysis.stability_margin << ") found by " << name << " from a push along the critical mode of " << amount
          << " rad of curvature change times strip length (largest joint change " << amount / segments
          << " rad); energy change "

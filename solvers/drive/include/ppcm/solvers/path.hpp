@@ -102,11 +102,10 @@
 //    unstable branch, where the energy falls). The critical mode is the
 //    fold's tangent: dt/ds = 0 there, so its joints and pose are the null
 //    vector of the reduced Hessian Z^T H Z (Z an orthonormal basis of the
-//    closure's tangent space). The message gives that Hessian's smallest
-//    eigenvalue (in O(n) by its inertia counts; for a near-perfect column
-//    by a dense eigendecomposition up to 1000 unknowns; it says which; with
-//    axial compliance the O(n) value is off, e.g. 0.64 for -2e-8, as the
-//    axial stiffness dwarfs the bending). The first result
+//    closure's tangent space); no eigensolver is needed (the O(n)
+//    eigenpair is off with axial compliance, e.g. 0.64 for -2e-8, as the
+//    axial stiffness dwarfs the bending). The message gives the fold's
+//    stability margin (zero to the bracket). The first result
 //    that is an equilibrium at the fold's t to corrector_tolerance, is
 //    stable (analysis recomputed), of lower potential energy than the fold
 //    state (a snap starts at rest and loses energy: a higher minimum cannot
