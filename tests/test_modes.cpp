@@ -452,6 +452,58 @@ TEST(Modes, DescentFromASaddleFindsTheStableStateBeyondIt) {
   EXPECT_TRUE(std::any_of(r.modes.begin(), r.modes.end(), [](const ForwardResult& m) { return !m.analysis.stable; }));
 }
 
+// With axial springs (EA/l about 5e7 EI/l at n = 20) the strips barely
+// stretch, so the equilibria are the inextensible ones, barely moved. The
+// continuation from the straight configuration used to follow straight,
+// stretched strips there (the middle one compressed by 300 N) and stall
+// at |r| ~ 5e-10, for every bow: no equilibrium at all was found.
+TEST(Modes, AxialComplianceFindsTheInextensibleEquilibriaBarelyMoved) {
+  const Inputs u = make_inputs({-0.05, 0.1, 0.0, 0.0, 0.05, -0.1});
+  Model model = default_model();
+  const ModesResult inextensible = find_modes(make_manipulator(model), u, Wrench::Zero(), ModesOptions{});
+  model.discretization.axial_compliance = true;
+  const auto axial_manipulator = make_manipulator(model);
+  const ModesResult axial = find_modes(axial_manipulator, u, Wrench::Zero(), ModesOptions{});
+  ASSERT_EQ(inextensible.modes.size(), 4u) << inextensible.message;
+  ASSERT_EQ(axial.modes.size(), 4u) << axial.message;
+  EXPECT_EQ(axial.num_stable(), 2);
+  // Each axial equilibrium next to an inextensible one of the same
+  // stability: poses within 1e-4 (measured 6e-6 m; distinct equilibria
+  // here are 5e-3 m apart), energies within 1 % (measured 0.2 %).
+  for (const ForwardResult& a : axial.modes) {
+    const auto near = std::find_if(inextensible.modes.begin(), inextensible.modes.end(), [&](const ForwardResult& b) {
+      return b.analysis.stable == a.analysis.stable &&
+             (b.shape->pose - a.shape->pose).lpNorm<Eigen::Infinity>() < 1e-4;
+    });
+    ASSERT_NE(near, inextensible.modes.end()) << "axial pose " << a.shape->pose.transpose();
+    EXPECT_NEAR(a.shape->energy, near->shape->energy, 0.01 * near->shape->energy);
+  }
+  // solve_forward takes the same continuation, not the fallback descent.
+  const ForwardResult f = solve_forward(axial_manipulator, u, Wrench::Zero(), ForwardSolveOptions{});
+  ASSERT_TRUE(f.report.converged()) << f.report.message;
+  EXPECT_NE(f.report.message.find("(inextensible strips)"), std::string::npos) << f.report.message;
+  EXPECT_TRUE(same_equilibrium(model, f.state, axial.modes[0].state, 2e-4) ||
+              same_equilibrium(model, f.state, axial.modes[1].state, 2e-4));
+}
+
+// Where every continuation stalls (at a fold on the way to a load near
+// the fold-and-snap example's), the cold starts at the asked load begin
+// the search; it found nothing here while they were only solved deflated.
+// The stable state is the one solve_forward's fallback descent reaches.
+TEST(Modes, SearchBeginsAtTheColdStartsWhereEveryContinuationStalls) {
+  const auto man = default_manipulator();
+  const Inputs u = make_inputs({-0.05, 0.1, 0.0, 0.0, 0.05, -0.1});
+  const Wrench load(0.45, -7.2, 0.0);
+  const ModesResult r = find_modes(man, u, load, ModesOptions{});
+  ASSERT_GE(r.num_stable(), 1) << r.message;
+  EXPECT_TRUE(std::none_of(r.found_by.begin(), r.found_by.end(), [](const std::string& s) {
+    return s.rfind("continuation", 0) == 0;
+  })) << "a continuation reached the load: this test no longer tests the cold starts";
+  const ForwardResult f = solve_forward(man, u, load, ForwardSolveOptions{});
+  ASSERT_TRUE(f.report.converged()) << f.report.message;
+  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, 2e-4)) << f.shape->pose.transpose();
+}
+
 TEST(Modes, LimitsAndOptions) {
   const auto man = default_manipulator();
   ModesOptions o;

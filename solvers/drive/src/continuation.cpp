@@ -3,13 +3,71 @@
 #include <algorithm>
 #include <sstream>
 
+#include "ppcm/core/manipulator.hpp"
 #include "ppcm/problems/start_guess.hpp"
 
 namespace ppcm::drive_detail {
+namespace {
+
+// An inextensible state (n joints per limb) in the layout with axial
+// joints (2n), the strips not stretched; wrenches and pose as they are.
+Eigen::VectorXd with_axial_joints(const ForwardEquilibrium& axial, const Eigen::VectorXd& x) {
+  const ForwardLayout& L = axial.layout();
+  const Discretization& d = axial.model().discretization;
+  const int n = d.segments;
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(L.size());
+  for (int j = 0; j < kNumLimbs; ++j)
+    for (int i = 0; i < n; ++i) y(L.theta(j) + passive_revolute_index(d, i)) = x(j * n + i);
+  y.tail(12) = x.tail(12);
+  return y;
+}
+
+PathOutcome continue_on(ForwardBackend& backend, const ForwardEquilibrium& target, const StraightConfiguration& start,
+                        const std::vector<Inputs>& waypoints, const std::array<int, 3>& bow,
+                        const ContinuationSteps& opt);
+
+}  // namespace
 
 PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilibrium& target,
                                    const StraightConfiguration& start, const std::vector<Inputs>& waypoints,
                                    const std::array<int, 3>& bow, const ContinuationSteps& opt) {
+  if (!target.model().discretization.axial_compliance) return continue_on(backend, target, start, waypoints, bow, opt);
+  // With axial springs the straight strips stay an equilibrium when the
+  // drives move apart: stretched, and compressed by hundreds of newtons
+  // (far past buckling). The continuation follows that branch, where the
+  // residual cannot fall below ~1e-9, and stalls. The strips barely
+  // stretch on the bent branch (EA/l is 5e7 times EI/l at 20 segments),
+  // so it goes along with inextensible strips; the answer is polished
+  // with the springs.
+  Model inextensible = target.model();
+  inextensible.discretization.axial_compliance = false;
+  ForwardEquilibrium twin(make_manipulator(inextensible), target.inputs(), target.load());
+  PathOutcome out = continue_on(backend, twin, start, waypoints, bow, opt);
+  out.state = with_axial_joints(target, out.state);
+  if (!out.report.converged()) return out;
+  SolveReport polish = backend.solve(target, &out.state);
+  out.iterations += polish.iterations;
+  if (!polish.converged()) {
+    out.report = polish;
+    out.report.message = "continuation from the straight configuration with inextensible strips reached the inputs, "
+                         "but with the axial springs: " + polish.message;
+    return out;
+  }
+  out.report = polish;
+  out.report.iterations = out.iterations;
+  std::ostringstream os;
+  os << "converged by continuation from the straight configuration (inextensible strips) in " << out.steps
+     << " steps, then with the axial springs; " << out.iterations << " iterations in all; |r|_inf = "
+     << polish.residual_inf;
+  out.report.message = os.str();
+  return out;
+}
+
+namespace {
+
+PathOutcome continue_on(ForwardBackend& backend, const ForwardEquilibrium& target, const StraightConfiguration& start,
+                        const std::vector<Inputs>& waypoints, const std::array<int, 3>& bow,
+                        const ContinuationSteps& opt) {
   std::vector<Inputs> corners{start.inputs};
   corners.insert(corners.end(), waypoints.begin(), waypoints.end());
   corners.push_back(target.inputs());
@@ -82,6 +140,8 @@ PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilib
   out.state = x;
   return out;
 }
+
+}  // namespace
 
 std::vector<std::vector<Inputs>> continuation_paths(const StraightConfiguration& start, const Inputs& inputs) {
   Inputs psi_first = start.inputs, q_first = start.inputs;

@@ -33,6 +33,10 @@ struct PathOutcome {
 // step starts from beam-theory shapes with a small bow of signs `bow` (the
 // straight state is singular, docs/model.md §14); then secant predictors, the
 // step grown by 1.5 after a success and halved after a failure.
+// With axial compliance the path is followed with inextensible strips and
+// its end solved with the axial springs: otherwise it follows straight,
+// stretched strips under forces far past buckling, where the residual
+// cannot fall below ~1e-9, and stalls. `state` is in the target's layout.
 PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilibrium& target,
                                    const StraightConfiguration& start, const std::vector<Inputs>& waypoints,
                                    const std::array<int, 3>& bow, const ContinuationSteps& steps);

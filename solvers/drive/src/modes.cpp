@@ -91,7 +91,16 @@ Eigen::VectorXd flip_bows(const ForwardEquilibrium& problem, const Eigen::Vector
   return y;
 }
 
-enum class StartKind { kContinuation, kGuessState, kGuessPose, kFlipBeam, kFlipState, kSway, kDescent };
+enum class StartKind {
+  kContinuation,
+  kStraightBeam,  // beam-theory shapes at the straight pose, with a bow
+  kGuessState,
+  kGuessPose,
+  kFlipBeam,
+  kFlipState,
+  kSway,
+  kDescent
+};
 
 struct Origin {
   StartKind kind = StartKind::kContinuation;
@@ -160,29 +169,25 @@ class ModeSearch {
       (*stalled)[p] = true;  // a path that stalls stalls for every bow: the bow is tiny
       note_failure(out.report);
     }
-    Origin o;
-    o.kind = StartKind::kContinuation;
-    o.signs = signs;
-    o.path = p;
     if (out.report.converged()) {
       out.report.iterations = out.iterations;
-      add_root(out.state, out.report, o, steps);
+      add_root(out.state, out.report, {StartKind::kContinuation, signs, p, 0, false}, steps);
     }
     // The cold start at the asked inputs and load that corresponds to this
     // path: beam-theory shapes at the straight pose with the same small bow.
+    // Deflated; undeflated too while nothing is found (e.g. every path
+    // stalled at a fold on the way).
     Eigen::VectorXd x0 = guess_state(problem_, start.pose);
     add_bow(problem_, signs, &x0, 0.02);
-    deflated_solve(x0, o);
+    const Origin beam{StartKind::kStraightBeam, signs, 0, 0, false};
+    if (roots_.empty()) solve_from(x0, beam);
+    else deflated_solve(x0, beam);
   }
 
   // One start: an undeflated solve, then a deflated one from the same state.
   void start(const Eigen::VectorXd& x0, const Origin& origin) {
     ++starts_;
-    Eigen::VectorXd x = x0;
-    SolveReport rep = backend_.solve(problem_, &x);
-    if (rep.converged()) add_root(x, rep, origin, 0);
-    else note_failure(rep);
-    deflated_solve(x0, origin);
+    solve_from(x0, origin);
   }
 
   // An energy descent from a saddle along its critical mode, to the minimum
@@ -220,6 +225,15 @@ class ModeSearch {
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
 
  private:
+  // An undeflated solve, then a deflated one from the same state.
+  void solve_from(const Eigen::VectorXd& x0, const Origin& origin) {
+    Eigen::VectorXd x = x0;
+    SolveReport rep = backend_.solve(problem_, &x);
+    if (rep.converged()) add_root(x, rep, origin, 0);
+    else note_failure(rep);
+    deflated_solve(x0, origin);
+  }
+
   void deflated_solve(const Eigen::VectorXd& x0, Origin origin) {
     if (!deflate_ || deflation_.roots.empty()) return;
     ++deflated_;
@@ -266,8 +280,10 @@ std::string describe_origin(const Origin& o, const std::vector<int>& position_of
   if (o.deflated) os << "deflated solve from ";
   switch (o.kind) {
     case StartKind::kContinuation:
-      if (o.deflated) os << "the beam-theory shapes at the straight pose with bow " << signs_text(o.signs);
-      else os << "continuation from the straight configuration, bow " << signs_text(o.signs) << kPaths[o.path];
+      os << "continuation from the straight configuration, bow " << signs_text(o.signs) << kPaths[o.path];
+      break;
+    case StartKind::kStraightBeam:
+      os << "the beam-theory shapes at the straight pose with bow " << signs_text(o.signs);
       break;
     case StartKind::kGuessState: os << "guessed state " << o.index + 1; break;
     case StartKind::kGuessPose: os << "beam-theory shapes at guessed pose " << o.index + 1; break;

@@ -31,7 +31,11 @@
 //   time_limit_s is reached.
 //   For a continuation start the deflated solve starts from that start's
 //   first state: the beam-theory shapes at the straight pose with its bow,
-//   at the asked inputs and load.
+//   at the asked inputs and load, undeflated too while no root is found
+//   (where every path stalls, e.g. at a fold on the way to a loaded
+//   target, it is where the search begins). With axial compliance the continuation runs with
+//   inextensible strips and its end is then solved with the axial springs
+//   (continuation.hpp: the straight, stretched branch is avoided).
 // Every root is polished by an undeflated solve (its forward residual below
 // the backend's tolerance, 1e-10 by default) and analysed with
 // equilibrium_result(require_stable = false), so unstable equilibria stay in
