@@ -378,6 +378,43 @@ TEST(EnergyDescent, LeavesTheSaddleOfABuckledColumnAlongItsCriticalMode) {
   }
 }
 
+// With axial joints (EA/l about 5e7 EI/l) the descent from the straight
+// saddle under 15 N reaches the minimum the inextensible model's reaches,
+// barely moved, in about as many steps. Before the restoration was
+// weighted by the stiffnesses it stretched the strips by each step's
+// closure error, every step of useful size was refused, and 200 steps
+// ended at V = 2.14 J, short of the minimum (0.862 J).
+TEST(EnergyDescent, AxialJointsDescendAsTheInextensibleOnes) {
+  std::array<Pose, 2> minimum;
+  std::array<int, 2> iterations{};
+  std::array<double, 2> energy{};
+  for (int axial = 0; axial < 2; ++axial) {
+    Model m = default_model();
+    m.discretization.axial_compliance = axial == 1;
+    const StraightConfiguration home = straight_configuration(m);
+    const ForwardEquilibrium problem(m, home.inputs, Wrench(0, -15, 0));
+    // The straight, compressed state: an equilibrium, a saddle.
+    Eigen::VectorXd x = problem.straight_state(home.pose);
+    ASSERT_TRUE(make_forward_backend("newton")->solve(problem, &x).converged());
+    ASSERT_FALSE(analyze_forward_state(problem, x).stable);
+    const EnergyDescentOutcome out = energy_descent(problem, &x, 200);
+    std::cout << "[descent] axial " << axial << ": " << out.message << "\n";
+    ASSERT_TRUE(out.reached_minimum) << out.message;
+    ASSERT_TRUE(make_forward_backend("newton")->solve(problem, &x).converged());
+    EXPECT_TRUE(analyze_forward_state(problem, x).stable);
+    minimum[axial] = x.segment<3>(problem.layout().pose());
+    iterations[axial] = out.iterations;
+    energy[axial] = out.energy;
+  }
+  // Measured: 8 and 9 steps, the energies 3e-5 apart relative (the strips
+  // stretched by the load). The poses: within 1e-4, either mirror image.
+  EXPECT_LE(iterations[1], 2 * iterations[0] + 5);
+  const Pose mirrored(-minimum[0](0), minimum[0](1), -minimum[0](2));
+  EXPECT_LE(std::min((minimum[1] - minimum[0]).lpNorm<Eigen::Infinity>(), (minimum[1] - mirrored).lpNorm<Eigen::Infinity>()),
+            1e-4);
+  EXPECT_NEAR(energy[1], energy[0], 1e-3 * energy[0]);
+}
+
 // Three nearly straight, nearly parallel strips (home, bent by 1e-7 rad):
 // the structured step would drop a rank of the closure, so the dense one
 // is taken; above 1000 unknowns it is not, and the structured one takes

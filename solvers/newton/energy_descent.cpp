@@ -37,14 +37,22 @@ struct Manifold {
   EnergyData data;
   Eigen::VectorXd c;
   Eigen::MatrixXd A;
+  // 1 / the restoration's weights: 1 for the pose and the revolute joints,
+  // sqrt(EI/l / k) for a joint of stiffness k. Unweighted, the axial joints
+  // (k = EA/l, 5e7 EI/l at 20 segments) took as much of each correction
+  // as the bending ones: a step's second-order closure error of 1e-3 m
+  // stretched a strip by as much, 40 J of spring energy, and every step
+  // of useful size was refused.
+  Eigen::VectorXd inverse_weight;
 
-  // Minimum-norm Gauss-Newton steps onto c = 0; false if it does not converge.
+  // Weighted minimum-norm Gauss-Newton steps onto c = 0; false if it does
+  // not converge.
   bool restore(Eigen::VectorXd* z) {
     for (int k = 0; k < 30; ++k) {
       if (!energy.evaluate_constraints(*z, &c, data)) return false;
       if (c.lpNorm<Eigen::Infinity>() <= kClosureTolerance) return true;
       energy.constraint_jacobian(data, &A);
-      *z -= A.completeOrthogonalDecomposition().solve(c);
+      *z -= inverse_weight.asDiagonal() * (A * inverse_weight.asDiagonal()).completeOrthogonalDecomposition().solve(c);
     }
     return energy.evaluate_constraints(*z, &c, data) && c.lpNorm<Eigen::Infinity>() <= 1e3 * kClosureTolerance;
   }
@@ -137,8 +145,13 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   const EnergyEquilibrium energy(problem.manipulator(), problem.inputs(), problem.load());
   // Without the m x m scratch (210 MB at n = 5000): only the dense step
   // needs it, and sizes it.
-  Manifold manifold{energy, {}, {}, {}};
+  Manifold manifold{energy, {}, {}, {}, Eigen::VectorXd::Ones(energy.layout().size())};
   energy.size_data(&manifold.data, false);
+  for (int j = 0; j < kNumLimbs; ++j) {
+    const Eigen::VectorXd& k = problem.chain(j).passive_stiffness;
+    const double bending = k(passive_revolute_index(problem.model().discretization, 0));
+    manifold.inverse_weight.segment(energy.layout().theta(j), k.size()) = (bending / k.array()).sqrt();
+  }
   Eigen::VectorXd z = energy_variables(problem, *x);
   if (!manifold.restore(&z)) {
     out.message = "the closure cannot be restored from the start";
@@ -159,7 +172,10 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
     lambda = A.transpose().colPivHouseholderQr().solve(grad);
     g = grad;
     g.noalias() -= A.transpose() * lambda;
-    const double g_inf = g.lpNorm<Eigen::Infinity>();
+    // In the restoration's metric: an axial joint's force [N] times
+    // sqrt(EI/l / EA/l), the torque-like size the bending joints have.
+    // In newtons, the tolerance asked an axial position to ~1e-15 m.
+    const double g_inf = g.cwiseProduct(manifold.inverse_weight).lpNorm<Eigen::Infinity>();
     DescentStep step;
     // Above the dense step's limit, nearly parallel nearly straight strips
     // are taken as straight all the same: a count one too high at worst

@@ -3,7 +3,10 @@
 // the closure manifold, so where Newton on r stalls (|r|^2 has local minima
 // that are no equilibria) or ends at a saddle, V is minimised directly:
 //   - feasible path: every iterate is on c = 0 (minimum-norm Gauss-Newton
-//     restoration of the closure after each step);
+//     restoration of the closure after each step, in the metric of the
+//     joint stiffnesses: an axial joint, EA/l, is sqrt(EA/EI) times as
+//     costly to move as a bending one, so a correction bends rather than
+//     stretches);
 //   - the step is Newton's on the reduced energy, Z^T grad V with the
 //     reduced Lagrangian Hessian Z^T H Z (Z an orthonormal basis of the
 //     closure's null space, multipliers by least squares), its eigenvalues
@@ -26,8 +29,8 @@
 // parallel strips are taken as straight all the same, and otherwise the
 // descent stops there and says so. The reduced gradient is grad - A^T lambda
 // (Z Z^T grad) in both: its max-norm, unlike that of Z^T grad, does not
-// depend on the basis. It runs only when plain Newton fails or ends at a
-// saddle.
+// depend on the basis; an axial joint's component is weighed as in the
+// restoration. It runs only when plain Newton fails or ends at a saddle.
 #pragma once
 
 #include <string>
