@@ -258,7 +258,24 @@ class NloptBackend final : public ForwardBackend {
     if (setup <= 0) return finish(SolveStatus::kInvalidOptions, nlopt_detail::refused_setup_message(opt.get(), setup));
 
     double f_min = 0.0;
-    const nlopt_result result = nlopt_optimize(opt.get(), z.data(), &f_min);
+    nlopt_result result = nlopt_optimize(opt.get(), z.data(), &f_min);
+    // SLSQP can stop on its step test short of the criterion (its
+    // quasi-Newton Hessian gone stale: with axial joints, |r| 1.3e-8 from
+    // one start and 4e-10 from the same start moved by 1e-12). Restarted
+    // from its best point, with a fresh Hessian, while that improves it.
+    int restarts = 0;
+    while (slsqp && restarts < kMaxRestarts && (result == NLOPT_XTOL_REACHED || result == NLOPT_ROUNDOFF_LIMITED) &&
+           !p.criterion_met() && !p.evaluation_failed() && !p.budget_exhausted() && !options_.deadline.passed()) {
+      const double before = p.best_residual();
+      z = p.to_scaled(energy_variables(problem, p.best_state()));
+      ++restarts;
+      setup = nlopt_set_maxeval(opt.get(), max_evaluations - p.evaluations());
+      if (setup > 0 && !options_.deadline.none())
+        setup = nlopt_set_maxtime(opt.get(), std::max(1e-3, options_.deadline.remaining_s()));
+      if (setup <= 0) break;
+      result = nlopt_optimize(opt.get(), z.data(), &f_min);
+      if (!(p.best_residual() < before)) break;
+    }
     rep.iterations = p.evaluations();
     rep.history = std::move(p.history());
     rep.residual_inf = p.best_residual();
@@ -268,9 +285,13 @@ class NloptBackend final : public ForwardBackend {
     const auto evaluations = [&] {
       os << rep.iterations << " objective evaluation" << (rep.iterations == 1 ? "" : "s");
     };
+    const auto restarted = [&] {
+      if (restarts > 0) os << " (" << restarts << " restart" << (restarts == 1 ? "" : "s") << " from the best point)";
+    };
     if (p.criterion_met()) {
       os << "converged in ";
       evaluations();
+      restarted();
       os << ", |r|_inf = " << rep.residual_inf;
       if (p.best_minimum_norm()) os << " (the tip wrenches are not unique: minimum-norm multipliers)";
       *x = p.best_state();
@@ -288,6 +309,7 @@ class NloptBackend final : public ForwardBackend {
     } else {
       os << algorithm_name << " ended with " << nlopt_result_to_string(result) << " after ";
       evaluations();
+      restarted();
       if (const char* err = nlopt_get_errmsg(opt.get())) os << " (" << err << ")";
     }
     os << "; smallest |r|_inf = " << rep.residual_inf << " > " << tol;
@@ -297,6 +319,7 @@ class NloptBackend final : public ForwardBackend {
  private:
   ForwardBackendOptions options_;
   NloptMethod method_;
+  static constexpr int kMaxRestarts = 2;
 };
 
 }  // namespace
