@@ -482,8 +482,10 @@ TEST(Modes, AxialComplianceFindsTheInextensibleEquilibriaBarelyMoved) {
   const ForwardResult f = solve_forward(axial_manipulator, u, Wrench::Zero(), ForwardSolveOptions{});
   ASSERT_TRUE(f.report.converged()) << f.report.message;
   EXPECT_NE(f.report.message.find("(inextensible strips)"), std::string::npos) << f.report.message;
-  EXPECT_TRUE(same_equilibrium(model, f.state, axial.modes[0].state, 2e-4) ||
-              same_equilibrium(model, f.state, axial.modes[1].state, 2e-4));
+  // One of the two stable modes, by the list's own duplicate rule.
+  const double same = ModesOptions{}.duplicate_tolerance;
+  EXPECT_TRUE(same_equilibrium(model, f.state, axial.modes[0].state, same) ||
+              same_equilibrium(model, f.state, axial.modes[1].state, same));
 }
 
 // Where every continuation stalls (at a fold on the way to a load near
@@ -499,9 +501,14 @@ TEST(Modes, SearchBeginsAtTheColdStartsWhereEveryContinuationStalls) {
   EXPECT_TRUE(std::none_of(r.found_by.begin(), r.found_by.end(), [](const std::string& s) {
     return s.rfind("continuation", 0) == 0;
   })) << "a continuation reached the load: this test no longer tests the cold starts";
+  EXPECT_TRUE(std::any_of(r.found_by.begin(), r.found_by.end(), [](const std::string& s) {
+    return s.rfind("the beam-theory shapes at the straight pose", 0) == 0;
+  })) << "no equilibrium from an undeflated cold start";
   const ForwardResult f = solve_forward(man, u, load, ForwardSolveOptions{});
   ASSERT_TRUE(f.report.converged()) << f.report.message;
-  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, 2e-4)) << f.shape->pose.transpose();
+  // The first (stable) mode, by the list's own duplicate rule.
+  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, ModesOptions{}.duplicate_tolerance))
+      << f.shape->pose.transpose();
 }
 
 TEST(Modes, LimitsAndOptions) {

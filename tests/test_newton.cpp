@@ -406,8 +406,10 @@ TEST(EnergyDescent, AxialJointsDescendAsTheInextensibleOnes) {
     iterations[axial] = out.iterations;
     energy[axial] = out.energy;
   }
-  // Measured: 8 and 9 steps, the energies 3e-5 apart relative (the strips
-  // stretched by the load). The poses: within 1e-4, either mirror image.
+  // Measured: 8 steps each, the energies 3e-5 apart relative (the strips
+  // stretched by the load). The steps: about as many (twice and 5 more
+  // leaves room for a few refused steps; the old restoration used all
+  // 200). The poses: within 1e-4, either mirror image.
   EXPECT_LE(iterations[1], 2 * iterations[0] + 5);
   const Pose mirrored(-minimum[0](0), minimum[0](1), -minimum[0](2));
   EXPECT_LE(std::min((minimum[1] - minimum[0]).lpNorm<Eigen::Infinity>(), (minimum[1] - mirrored).lpNorm<Eigen::Infinity>()),

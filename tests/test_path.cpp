@@ -285,8 +285,11 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
   const PathEvent& snap = r.events[1];
   ASSERT_EQ(fold.type, PathEventType::kFold);
   ASSERT_EQ(snap.type, PathEventType::kSnap);
-  // The message reports the fold's margin (zero there, to the bracket).
+  // The message reports the fold's margin: zero there to the bracket
+  // (1e-7 in s, times a slope of O(10) N m/rad per unit s; measured
+  // -4.8e-11).
   EXPECT_NE(snap.message.find("from the fold (stability margin "), std::string::npos) << snap.message;
+  EXPECT_LT(std::abs(fold.stability_margin), 1e-6);
   EXPECT_EQ(snap.t, fold.t);
   EXPECT_TRUE(snap.load.isApprox(fold.load));
 

@@ -16,12 +16,6 @@
 
 namespace ppcm {
 
-namespace {
-// Relative singular-value threshold for "this direction is not moved": far
-// above round-off (1e-16) and far below any bend the model resolves.
-constexpr double kRankTolerance = 1e-10;
-}  // namespace
-
 EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, const Eigen::VectorXd& x,
                                               const Eigen::Matrix<double, 9, 1>& lambda) {
   using Eigen::MatrixXd;
@@ -37,7 +31,7 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
   std::vector<Eigen::RowVector3d> locked_rows;  // U_perp^T P_j: platform directions a limb forbids
   for (int j = 0; j < kNumLimbs; ++j) {
     Eigen::ColPivHouseholderQR<MatrixXd> qr(d.A_theta[j].transpose());
-    qr.setThreshold(kRankTolerance);
+    qr.setThreshold(kAnalysisRankTolerance);
     const int r = static_cast<int>(qr.rank());
     const MatrixXd Q = qr.householderQ();
     split[j].Y = Q.leftCols(r);
@@ -55,7 +49,7 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
     MatrixXd N(locked_rows.size(), 3);
     for (size_t i = 0; i < locked_rows.size(); ++i) N.row(i) = locked_rows[i];
     Eigen::JacobiSVD<MatrixXd> svd(N, Eigen::ComputeFullV);
-    svd.setThreshold(kRankTolerance);
+    svd.setThreshold(kAnalysisRankTolerance);
     const int rank = static_cast<int>(svd.rank());
     W = svd.matrixV().rightCols(3 - rank);
     out.wrenches_unique = rank == N.rows();
@@ -80,7 +74,7 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
     Eigen::SelfAdjointEigenSolver<MatrixXd> eig(Hbb);
     const Eigen::VectorXd ev = eig.eigenvalues();
     margin = std::min(margin, ev.minCoeff());
-    if (ev.cwiseAbs().minCoeff() <= kRankTolerance * ev.cwiseAbs().maxCoeff()) {
+    if (ev.cwiseAbs().minCoeff() <= kAnalysisRankTolerance * ev.cwiseAbs().maxCoeff()) {
       limbs_regular = false;  // a limb with its tip held is neutrally stable
       continue;
     }
@@ -96,7 +90,7 @@ EquilibriumAnalysis analyze_equilibrium_dense(const EnergyEquilibrium& problem, 
     margin = std::min(margin, eig.eigenvalues().minCoeff());
     const Eigen::VectorXd ev = eig.eigenvalues();
     // C is reported for unstable equilibria too (stable says which it is).
-    if (limbs_regular && ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
+    if (limbs_regular && ev.cwiseAbs().minCoeff() > kAnalysisRankTolerance * ev.cwiseAbs().maxCoeff()) {
       out.compliance = W * eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
                        eig.eigenvectors().transpose() * W.transpose();
       out.has_compliance = true;
@@ -189,7 +183,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     // dtheta_j = -H^-1 A^T M^-1 A_pose dw is the stationary tip-moved variation:
     // its energy is dw^T A_pose^T M^-1 A_pose dw.
     const auto M_ev = p.M_eigenvalues.head(p.rank).cwiseAbs();
-    if (!(M_ev.minCoeff() > kRankTolerance * M_ev.maxCoeff())) return false;
+    if (!(M_ev.minCoeff() > kAnalysisRankTolerance * M_ev.maxCoeff())) return false;
     Eigen::Matrix3d M_inv_A_pose;
     for (int c = 0; c < 3; ++c) M_inv_A_pose.col(c) = p.solve_M(p.A_pose.col(c));
     S += p.A_pose.transpose() * M_inv_A_pose;  // indefinite for an unstable limb
@@ -198,7 +192,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
   // dense reference's, from the same rows and tolerance).
   using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;
   PlatformBasis W;
-  const bool wrenches_unique = admissible_platform_directions(locked_rows, kRankTolerance, &W) == locked_rows.rows();
+  const bool wrenches_unique = admissible_platform_directions(locked_rows, kAnalysisRankTolerance, &W) == locked_rows.rows();
   const int dw = static_cast<int>(W.cols());
   S = 0.5 * (S + S.transpose()).eval();
   const SmallMatrix S_W = W.transpose() * S * W;
@@ -215,7 +209,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
     LimbPencil& p = limbs[j];
     // Neutral where an eigenvalue lies within tau of 0: tau >= 1e-10 max|eigenvalue|,
     // so outside [-tau, tau] the dense test (1e-10 relative) says regular too.
-    const double tau = kRankTolerance * p.scale, floor = 1e-14 * p.scale;
+    const double tau = kAnalysisRankTolerance * p.scale, floor = 1e-14 * p.scale;
     // (Where the platform cannot move, the margin is the limbs' alone: from
     // above every eigenvalue, ||H||_F.)
     const double t = std::isfinite(margin) ? std::max(margin, 2 * tau) : 1.01 * p.scale;
@@ -245,7 +239,7 @@ bool analyze_structured(const EnergyEquilibrium& problem, const Eigen::VectorXd&
   out->stable = margin > 0;
   // No admissible platform motion: the strips hold it rigidly, C = 0.
   out->has_compliance = dw == 0;
-  if (dw > 0 && ev.cwiseAbs().minCoeff() > kRankTolerance * ev.cwiseAbs().maxCoeff()) {
+  if (dw > 0 && ev.cwiseAbs().minCoeff() > kAnalysisRankTolerance * ev.cwiseAbs().maxCoeff()) {
     out->compliance = W * eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose() * W.transpose();
     out->has_compliance = true;
     if (dw == 3) out->stiffness = W * S_W * W.transpose();

@@ -10,9 +10,6 @@
 namespace ppcm {
 
 namespace {
-// As the analysis' rank threshold: a singular value of the locked platform
-// rows below 1e-10 of the largest is taken as zero.
-constexpr double kRankTolerance = 1e-10;
 // How independent the locked rows of nearly straight strips must be (below).
 constexpr double kIndependentRows = 1e-3;
 // M_j and W^T P W are taken as singular (the shift moved) only where an
@@ -64,7 +61,7 @@ bool ReducedEnergyHessian::prepare(const EnergyEquilibrium& problem, const Eigen
   if (nearly_straight && !nearly_parallel &&
       admissible_platform_directions(locked, kIndependentRows, &W_) < locked.rows())
     return false;
-  admissible_platform_directions(locked, kRankTolerance, &W_);
+  admissible_platform_directions(locked, kAnalysisRankTolerance, &W_);
   dw_ = static_cast<int>(W_.cols());
   H_pose_ = problem.hessian_pose_block(z, lambda);
   bound_ += H_pose_.norm();

@@ -18,9 +18,11 @@ namespace {
 // Closure restored to round-off (m, rad): far below the forward tolerance,
 // so that the polishing Newton starts on the manifold.
 constexpr double kClosureTolerance = 1e-12;
-// The reduced gradient [N m per rad, N per m] at which the descent hands
-// over to Newton: there Newton's region of quadratic convergence is reached
-// (measured |r| then ~1e-7).
+// The reduced gradient [N m per rad; N per m on the pose; an axial joint's
+// force in N times sqrt(EI/EA) m, i.e. ~7e-4 N at the default strip] at
+// which the descent hands over to Newton: there Newton's region of
+// quadratic convergence is reached (measured |r| then ~1e-7), and Newton
+// polishes the rest.
 constexpr double kGradientTolerance = 1e-7;
 // Curvature floor of the modified reduced Hessian [N m/rad]: 1e-6 of a
 // joint's EI/l, so that a flat direction gives a bounded step.
@@ -44,6 +46,12 @@ struct Manifold {
   // stretched a strip by as much, 40 J of spring energy, and every step
   // of useful size was refused.
   Eigen::VectorXd inverse_weight;
+
+  // Least-squares multipliers at the point A was evaluated at, in the same
+  // metric: (A W^-1)^T lambda = W^-1 grad.
+  Multipliers multipliers(const Eigen::VectorXd& grad) const {
+    return (A * inverse_weight.asDiagonal()).transpose().colPivHouseholderQr().solve(grad.cwiseProduct(inverse_weight));
+  }
 
   // Weighted minimum-norm Gauss-Newton steps onto c = 0; false if it does
   // not converge.
@@ -163,18 +171,18 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   double V = energy.energy(z), radius = 0.1;
   bool at_saddle_tried = false, refused = false;
   for (out.iterations = 0; out.iterations < max_iterations && !deadline.passed(); ++out.iterations) {
-    // Multipliers and reduced gradient at z (on the manifold): g = grad -
-    // A^T lambda is Z Z^T grad, whatever the basis Z.
+    // Multipliers and reduced gradient at z (on the manifold), in the
+    // restoration's metric: W^-1 g = W^-1 (grad - A^T lambda) is the
+    // projection of W^-1 grad on the null space of A W^-1, whatever its
+    // basis. An axial joint's force [N] so counts times sqrt(EI/EA), the
+    // torque-like size the bending joints have; in newtons, the tolerance
+    // asked an axial position to ~1e-15 m.
     energy.evaluate_constraints(z, nullptr, manifold.data);
     energy.constraint_jacobian(manifold.data, &manifold.A);
     energy.energy_gradient(z, &grad);
-    const Eigen::MatrixXd& A = manifold.A;
-    lambda = A.transpose().colPivHouseholderQr().solve(grad);
+    lambda = manifold.multipliers(grad);
     g = grad;
-    g.noalias() -= A.transpose() * lambda;
-    // In the restoration's metric: an axial joint's force [N] times
-    // sqrt(EI/l / EA/l), the torque-like size the bending joints have.
-    // In newtons, the tolerance asked an axial position to ~1e-15 m.
+    g.noalias() -= manifold.A.transpose() * lambda;
     const double g_inf = g.cwiseProduct(manifold.inverse_weight).lpNorm<Eigen::Infinity>();
     DescentStep step;
     // Above the dense step's limit, nearly parallel nearly straight strips
@@ -221,7 +229,7 @@ EnergyDescentOutcome energy_descent(const ForwardEquilibrium& problem, Eigen::Ve
   energy.evaluate_constraints(z, nullptr, manifold.data);
   energy.constraint_jacobian(manifold.data, &manifold.A);
   energy.energy_gradient(z, &grad);
-  lambda = manifold.A.transpose().colPivHouseholderQr().solve(grad);
+  lambda = manifold.multipliers(grad);
   *x = forward_state(problem, z, lambda);
   std::ostringstream os;
   os << (out.reached_minimum ? "energy descent reached a minimum" : "energy descent found no minimum") << " in "

@@ -28,9 +28,11 @@
 // eigendecomposition (O(n^3)), up to 1000 unknowns; beyond, nearly
 // parallel strips are taken as straight all the same, and otherwise the
 // descent stops there and says so. The reduced gradient is grad - A^T lambda
-// (Z Z^T grad) in both: its max-norm, unlike that of Z^T grad, does not
-// depend on the basis; an axial joint's component is weighed as in the
-// restoration. It runs only when plain Newton fails or ends at a saddle.
+// with the multipliers by least squares in the restoration's metric, in
+// both: its weighted max-norm, unlike that of Z^T grad, does not depend on
+// the basis (without axial joints the metric is the Euclidean one, and
+// this is Z Z^T grad). It runs only when plain Newton fails or ends at a
+// saddle.
 #pragma once
 
 #include <string>

@@ -265,7 +265,8 @@ class NloptBackend final : public ForwardBackend {
     // from its best point, with a fresh Hessian, while that improves it.
     int restarts = 0;
     while (slsqp && restarts < kMaxRestarts && (result == NLOPT_XTOL_REACHED || result == NLOPT_ROUNDOFF_LIMITED) &&
-           !p.criterion_met() && !p.evaluation_failed() && !p.budget_exhausted() && !options_.deadline.passed()) {
+           !p.criterion_met() && !p.evaluation_failed() && !p.budget_exhausted() && !options_.deadline.passed() &&
+           p.best_state().size() == problem.layout().size()) {  // none where no forward residual was finite
       const double before = p.best_residual();
       z = p.to_scaled(energy_variables(problem, p.best_state()));
       ++restarts;
@@ -301,10 +302,12 @@ class NloptBackend final : public ForwardBackend {
     if (p.evaluation_failed()) {
       os << algorithm_name << ": the energy form is not finite at a trial point, after ";
       evaluations();
+      restarted();
       status = SolveStatus::kNumericalFailure;
     } else if (p.budget_exhausted()) {
       os << algorithm_name << " stopped at its budget (MAXEVAL_REACHED) of ";
       evaluations();
+      restarted();
       status = SolveStatus::kIterationLimit;
     } else {
       os << algorithm_name << " ended with " << nlopt_result_to_string(result) << " after ";

@@ -44,11 +44,21 @@ PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilib
   ForwardEquilibrium twin(make_manipulator(inextensible), target.inputs(), target.load());
   PathOutcome out = continue_on(backend, twin, start, waypoints, bow, opt);
   out.state = with_axial_joints(target, out.state);
-  if (!out.report.converged()) return out;
+  if (!out.report.converged()) {
+    out.report.message = "with inextensible strips: " + out.report.message;
+    return out;
+  }
+  const Eigen::VectorXd inextensible_end = out.state;
   SolveReport polish = backend.solve(target, &out.state);
   out.iterations += polish.iterations;
   if (!polish.converged()) {
+    // The inputs were reached, but not with the springs: not a stall of
+    // the path (another bow may polish), and the state handed back is the
+    // inextensible end, not the failed iterate.
+    out.polish_failed = true;
+    out.state = inextensible_end;
     out.report = polish;
+    out.report.iterations = out.iterations;
     out.report.message = "continuation from the straight configuration with inextensible strips reached the inputs, "
                          "but with the axial springs: " + polish.message;
     return out;
@@ -57,8 +67,8 @@ PathOutcome continue_from_straight(ForwardBackend& backend, const ForwardEquilib
   out.report.iterations = out.iterations;
   std::ostringstream os;
   os << "converged by continuation from the straight configuration (inextensible strips) in " << out.steps
-     << " steps, then with the axial springs; " << out.iterations << " iterations in all; |r|_inf = "
-     << polish.residual_inf;
+     << " steps, then with the axial springs (" << polish.message << "); " << out.iterations
+     << " iterations in all";
   out.report.message = os.str();
   return out;
 }

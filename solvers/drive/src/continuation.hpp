@@ -26,6 +26,9 @@ struct PathOutcome {
   Eigen::VectorXd state;  // the last equilibrium reached on the path (the answer only if converged)
   int steps = 0;
   int iterations = 0;
+  // With axial compliance: the inextensible path reached the inputs, but
+  // its end did not converge with the springs (not a stall of the path).
+  bool polish_failed = false;
 };
 
 // Along the piecewise-linear input path start -> waypoints -> target's

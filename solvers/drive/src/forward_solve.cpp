@@ -191,6 +191,7 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
       r.state = path.state;
       if (!r.report.converged()) {
         if (!stalled) stalled = r;
+        if (path.polish_failed) continue;  // the path was followed: the next bow may polish
         break;  // a path that stalls stalls for every bow: the bow is tiny
       }
       accept(r);

@@ -166,7 +166,9 @@ class ModeSearch {
       out = drive_detail::continue_from_straight(backend_, problem_, start, paths[p], signs, continuation_steps);
       steps += out.steps;
       if (out.report.converged()) break;
-      (*stalled)[p] = true;  // a path that stalls stalls for every bow: the bow is tiny
+      // A path that stalls stalls for every bow: the bow is tiny. (A failed
+      // polish with the axial springs is no stall of the path.)
+      if (!out.polish_failed) (*stalled)[p] = true;
       note_failure(out.report);
     }
     if (out.report.converged()) {

@@ -77,6 +77,13 @@ struct LimbPencil {
   }
 };
 
+// The stability analysis' relative singular-value (or eigenvalue)
+// threshold for "this direction is not moved" or "neutral": far above
+// round-off (1e-16) and far below any bend the model resolves. The
+// reduced Hessian takes its platform directions with it too, so that the
+// two agree on which are admissible.
+inline constexpr double kAnalysisRankTolerance = 1e-10;
+
 // The platform directions that every limb can follow: an orthonormal basis
 // W (3 x dw) of the null space of the rows the straight strips lock
 // (singular values above `tolerance` relative count as rank). Returns the

@@ -92,7 +92,8 @@ class ReducedEnergyHessian {
   // modes: still a direction of that curvature, no eigenvector.
   bool lowest_mode(double lo, double floor, Eigen::VectorXd* v, double* rayleigh, bool* settled = nullptr);
   // The smallest eigenvalue and its unit mode with nothing known of them
-  // (the continuation's critical mode at a fold): a shift above it by
+  // (e.g. the critical mode at a fold; tested against the dense reduced
+  // Hessian, test_path.cpp; the path's snap uses the fold's tangent): a shift above it by
   // decades up from 1e-9 bound(), bisection to 1e-3 of it or 1e-9 bound(),
   // inverse iteration from just below. Coarser than the counts' resolution
   // (1e-14 bound()) on purpose: within about 1e-12 bound() of an

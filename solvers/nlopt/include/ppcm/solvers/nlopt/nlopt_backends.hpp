@@ -31,6 +31,12 @@
 // The evaluation budget is counted and enforced by the backend (AUGLAG's own
 // maxeval is approximate: its subproblem overruns it, and a remaining
 // budget of 0 means none to it); reaching it -> kIterationLimit.
+// Where SLSQP stops on XTOL_REACHED or ROUNDOFF_LIMITED short of the
+// criterion (its quasi-Newton Hessian gone stale), it is restarted from
+// its best point with a fresh one, at most twice and while that improves
+// the best |r|, within the same budget and deadline; the message counts
+// the restarts. (The axial case of NloptReaches, test_nlopt_backend.cpp,
+// ends at 1.3e-8 without: its reference state moved by 1e-12.)
 //
 // Scaling: NLopt sees the joints scaled by sqrt(k) (energy 1/2 |z|^2), so
 // revolute and axial joints (EA/l is ~10^7 EI/l) look alike to the
