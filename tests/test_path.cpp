@@ -371,6 +371,31 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
 // (the platform turned over, 2.4 rad) of 0.16 J MORE potential energy
 // than the fold, a state no snap can reach (now refused as well); Newton's
 // found no target at n = 1000.
+// From home (straight strips, a symmetric bifurcation) the drives moved
+// inwards: the strips buckle, towards +x or its mirror image. The first
+// step is solve_forward from the start's pose, where the two mirror
+// images are equally near; the earlier bow pattern wins the tie. When
+// round-off decided it the path ended at x = +5.7 mm for n <= 160 and at
+// -5.7 mm for n >= 320.
+TEST(Path, SymmetricStartTakesTheSameBranchAtEveryResolution) {
+  const Inputs home = make_inputs(-0.04, 0.0, 0.0, 0.0, 0.04, 0.0);
+  const Inputs inwards = make_inputs(-0.02, 0.0, 0.0, 0.0, 0.02, 0.0);
+  std::vector<double> end_x;
+  for (int segments : {20, 160, 320}) {
+    Model model = default_model();
+    model.discretization.segments = segments;
+    auto m = make_manipulator(model);
+    PathOptions opt;
+    const PathResult r = follow_path(m, start_at(m, home, Wrench::Zero()), inwards, Wrench::Zero(), opt);
+    ASSERT_TRUE(r.converged()) << "n = " << segments << ": " << r.message();
+    end_x.push_back(r.points.back().pose(0));
+  }
+  // The same side, and the same place to the discretisation's O(1/n)
+  // (measured 5.656, 5.723, 5.724 mm).
+  for (size_t i = 1; i < end_x.size(); ++i) EXPECT_NEAR(end_x[i], end_x[0], 0.03 * std::abs(end_x[0])) << i;
+  EXPECT_GT(std::abs(end_x[0]), 1e-3);  // buckled [m]
+}
+
 TEST(Path, SnapTargetIsTheSameAtEveryResolution) {
   if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   const Inputs u = make_inputs(-0.05, 0.1, 0.0, 0.0, 0.05, -0.1);  // the CLI's fold-and-snap example

@@ -128,6 +128,7 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     // Every bow of the clamped strips, released: the equilibrium nearest to
     // the guessed pose wins, a stable one before an unstable one.
     const std::unique_ptr<ForwardBackend> newton = make_forward_backend("newton");
+    const double kTie = 1e-12 * problem.manipulator()->characteristic_length;  // [m, rad]: round-off of a pose
     std::optional<ForwardResult> best;
     double best_distance = HUGE_VAL;
     int iterations = 0, bows_tried = 0;
@@ -144,7 +145,11 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
         continue;
       }
       const double distance = (r.shape->pose - *opt.guess_pose).norm() + (r.report.converged() ? 0.0 : 1e3);
-      if (distance < best_distance) {
+      // Nearer by more than round-off: at a guess on a symmetry line two
+      // mirror images are equally near, and the earlier bow in
+      // kBowPatterns' order is kept, not whichever round-off favoured
+      // (the branch `path` took from home flipped with n).
+      if (distance < best_distance - kTie) {
         best_distance = distance;
         best = r;
       }
