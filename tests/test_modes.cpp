@@ -511,6 +511,25 @@ TEST(Modes, SearchBeginsAtTheColdStartsWhereEveryContinuationStalls) {
       << f.shape->pose.transpose();
 }
 
+// Under 7.6 N here every continuation stalls at a fold on the way and no
+// cold start converges: the search had no root to start from and listed
+// nothing, while solve_forward's fallback descends the energy from where
+// its paths stalled to a stable state (the platform turned over, 2.1 rad).
+// The same descents now begin the search.
+TEST(Modes, DescendsFromWhereEveryContinuationStalled) {
+  const auto man = default_manipulator();
+  const Inputs u = make_inputs({-0.031, -0.058, 0.001, -0.019, 0.030, 0.014});
+  const Wrench load(-0.36, -7.55, 0.0);
+  const ModesResult r = find_modes(man, u, load, ModesOptions{});
+  ASSERT_GE(r.num_stable(), 1) << r.message;
+  EXPECT_EQ(r.found_by[0].rfind("energy descent from where the continuation", 0), 0u) << r.found_by[0];
+  EXPECT_GT(std::abs(r.modes[0].shape->pose(2)), 2.0);  // turned over
+  const ForwardResult f = solve_forward(man, u, load, ForwardSolveOptions{});
+  ASSERT_TRUE(f.report.converged()) << f.report.message;
+  EXPECT_TRUE(same_equilibrium(man->model, f.state, r.modes[0].state, ModesOptions{}.duplicate_tolerance))
+      << f.shape->pose.transpose();
+}
+
 TEST(Modes, LimitsAndOptions) {
   const auto man = default_manipulator();
   ModesOptions o;

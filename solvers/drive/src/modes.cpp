@@ -94,6 +94,7 @@ Eigen::VectorXd flip_bows(const ForwardEquilibrium& problem, const Eigen::Vector
 enum class StartKind {
   kContinuation,
   kStraightBeam,  // beam-theory shapes at the straight pose, with a bow
+  kStallDescent,  // energy descent from where a continuation stalled
   kGuessState,
   kGuessPose,
   kFlipBeam,
@@ -168,7 +169,11 @@ class ModeSearch {
       if (out.report.converged()) break;
       // A path that stalls stalls for every bow: the bow is tiny. (A failed
       // polish with the axial springs is no stall of the path.)
-      if (!out.polish_failed) (*stalled)[p] = true;
+      if (!out.polish_failed) {
+        (*stalled)[p] = true;
+        if (out.state.size() == problem_.layout().size())
+          stalls_.push_back({{StartKind::kStallDescent, signs, p, 0, false}, out.state});
+      }
       note_failure(out.report);
     }
     if (out.report.converged()) {
@@ -216,6 +221,22 @@ class ModeSearch {
     SolveReport other = descender_->solve(problem_, &y);
     if (other.converged()) add_root(y, other, origin, 0);
     else note_failure(other);
+  }
+
+  // Where nothing was found yet: an energy descent (the descender) from
+  // the last equilibrium of every path that stalled, at the asked inputs
+  // and load, as solve_forward does when its paths stall (at a fold on
+  // the way: the stable state beyond can be far, the platform turned over).
+  void descend_from_stalls() {
+    if (!descender_ || !roots_.empty()) return;
+    for (const auto& [origin, state] : stalls_) {
+      if (!may_start()) return;
+      ++starts_;
+      Eigen::VectorXd x = state;
+      SolveReport rep = descender_->solve(problem_, &x);
+      if (rep.converged()) add_root(x, rep, origin, 0);
+      else note_failure(rep);
+    }
   }
 
   const std::vector<Root>& roots() const { return roots_; }
@@ -271,6 +292,7 @@ class ModeSearch {
   Clock::time_point t0_;
   Deflation deflation_;
   std::vector<Root> roots_;
+  std::vector<std::pair<Origin, Eigen::VectorXd>> stalls_;  // one per path that stalled
   SolveReport last_failure_;
   int starts_ = 0, deflated_ = 0;
   bool time_limit_ = false, start_limit_ = false;
@@ -286,6 +308,10 @@ std::string describe_origin(const Origin& o, const std::vector<int>& position_of
       break;
     case StartKind::kStraightBeam:
       os << "the beam-theory shapes at the straight pose with bow " << signs_text(o.signs);
+      break;
+    case StartKind::kStallDescent:
+      os << "energy descent from where the continuation from the straight configuration stalled, bow "
+         << signs_text(o.signs) << kPaths[o.path];
       break;
     case StartKind::kGuessState: os << "guessed state " << o.index + 1; break;
     case StartKind::kGuessPose: os << "beam-theory shapes at guessed pose " << o.index + 1; break;
@@ -364,6 +390,7 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   for (size_t i = 0; i < opt.guess_poses.size() && search.may_start(); ++i)
     search.start(guess_state(problem, opt.guess_poses[i]),
                  {StartKind::kGuessPose, {1, 1, 1}, 0, static_cast<int>(i), false});
+  search.descend_from_stalls();
   result.rounds = 1;
 
   // Rounds of bow-flipped starts from the roots new in the previous round.

@@ -33,7 +33,10 @@
 //   first state: the beam-theory shapes at the straight pose with its bow,
 //   at the asked inputs and load, undeflated too while no root is found
 //   (where every path stalls, e.g. at a fold on the way to a loaded
-//   target, it is where the search begins). With axial compliance the continuation runs with
+//   target, it is where the search begins). Where round 0 still found
+//   nothing, an energy descent (the backend with seek_stable) from the
+//   last equilibrium of every path that stalled, as solve_forward's
+//   fallback. With axial compliance the continuation runs with
 //   inextensible strips and its end is then solved with the axial springs
 //   (continuation.hpp: the straight, stretched branch is avoided).
 // Every root is polished by an undeflated solve (its forward residual below
