@@ -362,15 +362,6 @@ TEST(Path, CompressiveRampFindsFoldAndSnaps) {
   EXPECT_TRUE(r.end.analysis.stable);
 }
 
-// The snap does not depend on the discretisation: its pushes along the
-// critical mode and the distance that tells a target from the fold state
-// are amounts of bending (curvature times strip length), not of one
-// joint's angle, and its first side is the one the path was heading to.
-// Before, per joint, the pushes bent a strip of 320 segments 16 times as
-// far as one of 20: Ipopt's descent ended at another stable equilibrium
-// (the platform turned over, 2.4 rad) of 0.16 J MORE potential energy
-// than the fold, a state no snap can reach (now refused as well); Newton's
-// found no target at n = 1000.
 // From home (straight strips, a symmetric bifurcation) the drives moved
 // inwards: the strips buckle, towards +x or its mirror image. The first
 // step is solve_forward from the start's pose, where the two mirror
@@ -396,6 +387,15 @@ TEST(Path, SymmetricStartTakesTheSameBranchAtEveryResolution) {
   EXPECT_GT(std::abs(end_x[0]), 1e-3);  // buckled [m]
 }
 
+// The snap does not depend on the discretisation: its pushes along the
+// critical mode and the distance that tells a target from the fold state
+// are amounts of bending (curvature times strip length), not of one
+// joint's angle, and its first side is the one the path was heading to.
+// Before, per joint, the pushes bent a strip of 320 segments 16 times as
+// far as one of 20: Ipopt's descent ended at another stable equilibrium
+// (the platform turned over, 2.4 rad) of 0.16 J MORE potential energy
+// than the fold, a state no snap can reach (now refused as well); Newton's
+// found no target at n = 1000.
 TEST(Path, SnapTargetIsTheSameAtEveryResolution) {
   if (!has_forward_backend("ipopt")) GTEST_SKIP() << "needs ipopt, a path's default snap_solver (PPCM_WITH_IPOPT=OFF)";
   const Inputs u = make_inputs(-0.05, 0.1, 0.0, 0.0, 0.05, -0.1);  // the CLI's fold-and-snap example

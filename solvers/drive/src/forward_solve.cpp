@@ -128,9 +128,13 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
     // Every bow of the clamped strips, released: the equilibrium nearest to
     // the guessed pose wins, a stable one before an unstable one.
     const std::unique_ptr<ForwardBackend> newton = make_forward_backend("newton");
-    const double kTie = 1e-12 * problem.manipulator()->characteristic_length;  // [m, rad]: round-off of a pose
+    // Distinct equilibria lie mm apart; mirror images about a guess on the
+    // symmetry line are equally near to round-off amplified by Newton's
+    // conditioning near the bifurcation: both far from 1e-9 L.
+    const double kTie = 1e-9 * problem.manipulator()->characteristic_length;
     std::optional<ForwardResult> best;
     double best_distance = HUGE_VAL;
+    bool best_converged = false;
     int iterations = 0, bows_tried = 0;
     for (const auto& bow : kBowPatterns) {
       if (best && opt.deadline.passed()) break;
@@ -144,13 +148,17 @@ ForwardResult solve_forward(std::shared_ptr<const Manipulator> manipulator, cons
         if (!best) best = r;
         continue;
       }
-      const double distance = (r.shape->pose - *opt.guess_pose).norm() + (r.report.converged() ? 0.0 : 1e3);
-      // Nearer by more than round-off: at a guess on a symmetry line two
-      // mirror images are equally near, and the earlier bow in
-      // kBowPatterns' order is kept, not whichever round-off favoured
-      // (the branch `path` took from home flipped with n).
-      if (distance < best_distance - kTie) {
+      // A converged (stable, where asked) one first; then the nearer, by
+      // more than a tie: at a guess on a symmetry line two mirror images
+      // are equally near, and the earlier bow in kBowPatterns' order is
+      // kept, not whichever round-off favoured (the branch `path` took
+      // from home flipped with n).
+      const double distance = (r.shape->pose - *opt.guess_pose).norm();  // [m, rad]
+      const bool converged = r.report.converged();
+      if ((converged && !best_converged) ||
+          (converged == best_converged && distance < best_distance - kTie)) {
         best_distance = distance;
+        best_converged = converged;
         best = r;
       }
     }

@@ -83,7 +83,9 @@ struct ModesOptions {
   // Rounds of bow-flipped starts after round 0 (the continuations).
   int max_rounds = 4;
   // Starts in all (a continuation, a guess and a bow-flipped state count one
-  // each; each start is one undeflated and, with deflation, one deflated solve).
+  // each; each start is one undeflated and, with deflation, one deflated
+  // solve; an energy descent, from a saddle or a stalled path, counts one
+  // and is solved undeflated only).
   int max_starts = 200;
   // Largest tangent-angle change [rad] along a strip of the first-mode bow
   // added in the bow-flipped starts (0.2 rad: a lateral bow of about L/20,
