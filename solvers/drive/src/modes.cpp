@@ -171,8 +171,7 @@ class ModeSearch {
       // polish with the axial springs is no stall of the path.)
       if (!out.polish_failed) {
         (*stalled)[p] = true;
-        if (out.state.size() == problem_.layout().size())
-          stalls_.push_back({{StartKind::kStallDescent, signs, p, 0, false}, out.state});
+        stalls_.push_back({{StartKind::kStallDescent, signs, p, 0, false}, out.state});
       }
       note_failure(out.report);
     }
@@ -207,20 +206,11 @@ class ModeSearch {
   // the other way).
   void descent(const Eigen::VectorXd& saddle, const Origin& origin) {
     if (!descender_) return;
-    ++starts_;
     Eigen::VectorXd x = saddle;
-    SolveReport rep = descender_->solve(problem_, &x);
-    if (!rep.converged()) {
-      note_failure(rep);
-      return;
-    }
-    add_root(x, rep, origin, 0);
+    if (!descend(&x, origin)) return;
     if (same_equilibrium(problem_.model(), x, saddle, opt_.duplicate_tolerance) || !may_start()) return;
-    ++starts_;
     Eigen::VectorXd y = 2 * saddle - x;
-    SolveReport other = descender_->solve(problem_, &y);
-    if (other.converged()) add_root(y, other, origin, 0);
-    else note_failure(other);
+    descend(&y, origin);
   }
 
   // Where nothing was found yet: an energy descent (the descender) from
@@ -231,11 +221,8 @@ class ModeSearch {
     if (!descender_ || !roots_.empty()) return;
     for (const auto& [origin, state] : stalls_) {
       if (!may_start()) return;
-      ++starts_;
       Eigen::VectorXd x = state;
-      SolveReport rep = descender_->solve(problem_, &x);
-      if (rep.converged()) add_root(x, rep, origin, 0);
-      else note_failure(rep);
+      descend(&x, origin);
     }
   }
 
@@ -248,6 +235,19 @@ class ModeSearch {
   double elapsed() const { return std::chrono::duration<double>(Clock::now() - t0_).count(); }
 
  private:
+  // One start: the descender from *x (left at its end); the root kept
+  // where it converged.
+  bool descend(Eigen::VectorXd* x, const Origin& origin) {
+    ++starts_;
+    const SolveReport rep = descender_->solve(problem_, x);
+    if (!rep.converged()) {
+      note_failure(rep);
+      return false;
+    }
+    add_root(*x, rep, origin, 0);
+    return true;
+  }
+
   // An undeflated solve, then a deflated one from the same state.
   void solve_from(const Eigen::VectorXd& x0, const Origin& origin) {
     Eigen::VectorXd x = x0;
