@@ -546,6 +546,22 @@ TEST(Modes, LimitsAndOptions) {
   EXPECT_NE(r.status, SolveStatus::kConverged);
   EXPECT_NE(r.message.find("time limit"), std::string::npos) << r.message;
 
+  // The limit also stops a start under way: at n = 2000 the first
+  // continuation took about 12 ms on the development machine (more in the
+  // sanitized build), an order above the 1 ms limit, so nothing is found.
+  // Before the limit was every solve's deadline, that continuation ran on
+  // and found the equilibrium.
+  {
+    Model fine = default_model();
+    fine.discretization.segments = 2000;
+    o = ModesOptions{};
+    o.time_limit_s = 1e-3;
+    r = find_modes(fine, kMirrorInputs, Wrench::Zero(), o);
+    EXPECT_TRUE(r.time_limit_reached);
+    EXPECT_FALSE(r.found()) << r.message;
+    EXPECT_EQ(r.status, SolveStatus::kTimeLimit) << r.message;
+  }
+
   const auto refused = [&](ModesOptions bad) {
     std::string why;
     EXPECT_FALSE(bad.validate(&why));

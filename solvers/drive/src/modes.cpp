@@ -350,6 +350,13 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   // saddle to a stable equilibrium (seek_stable) must not, here.
   ForwardBackendOptions backend_options = opt.backend ? *opt.backend : forward_backend(opt.solver).defaults;
   backend_options.seek_stable = false;
+  // The time limit binds every solve, not only the choice of the next
+  // start: one continuation or descent at thousands of segments can take
+  // longer than the whole budget.
+  if (opt.time_limit_s > 0) {
+    const Deadline limit = Deadline::in(opt.time_limit_s);
+    if (limit.at < backend_options.deadline.at) backend_options.deadline = limit;
+  }
   std::unique_ptr<ForwardBackend> backend = make_forward_backend(opt.solver, backend_options);
   // And the same backend descending from a saddle, for the descent starts.
   backend_options.seek_stable = true;

@@ -126,7 +126,9 @@ struct ModesOptions {
   std::vector<Pose> guess_poses;
 
   // Wall-clock budget [s]; 0: none. When reached no further start is begun,
-  // the modes found so far are returned and time_limit_reached is set.
+  // the modes found so far are returned and time_limit_reached is set. It
+  // is also every solve's deadline (the backend's own, if earlier, stays):
+  // a start still running then ends without a root.
   double time_limit_s = 0.0;
 
   // False, with a reason naming the option, when they cannot be used.
