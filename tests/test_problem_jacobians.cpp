@@ -30,6 +30,7 @@
 #include "ppcm/core/se2.hpp"
 #include "ppcm/problems/energy_equilibrium.hpp"
 #include "ppcm/problems/forward_equilibrium.hpp"
+#include "ppcm/problems/limb_elimination.hpp"
 
 namespace {
 
@@ -187,6 +188,52 @@ TEST(ForwardEquilibriumJacobian, JointBlockIsTheStiffnessWithoutWrenches) {
     for (int j = 0; j < ppcm::kNumLimbs; ++j)
       EXPECT_TRUE(matrices_near(J.block(L.joint_row(j), L.theta(j), L.np, L.np),
                                 MatrixXd(p.chain(j).passive_stiffness.asDiagonal()), 0.0));
+  }
+}
+
+// The structured Newton's limb elimination against the dense joint block
+// (K_p - K_J, the Jacobian's passive rows and columns): Y = block^-1 B by
+// its substitution, and J_p Y summed on the way. The substitution is a
+// triangular solve, backward stable: the componentwise backward error of
+// Y is a small multiple of eps (bound 1e-13, against 2e-16; an error in
+// a running sum shows as O(1)). J_p Y is the same products in another
+// order: within 1e-13 of |J_p| |Y|.
+TEST(LimbElimination, SolvesTheJointBlockAndProjectsOnTheTipJacobian) {
+  Sampler s(203);
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (const ModelCase& mc : model_cases()) {
+    SCOPED_TRACE(mc.name);
+    const ForwardEquilibrium p(mc.model, s.inputs(mc.model), s.load());
+    ppcm::ForwardData data = p.make_data();
+    const VectorXd x = random_forward_state(p, s);
+    VectorXd r;
+    MatrixXd J;
+    ASSERT_TRUE(p.evaluate(x, &r, &J, data));
+    const ppcm::ForwardLayout& L = p.layout();
+    for (int j = 0; j < ppcm::kNumLimbs; ++j) {
+      SCOPED_TRACE("limb " + std::to_string(j + 1));
+      const MatrixXd block = J.block(L.joint_row(j), L.theta(j), L.np, L.np);
+      Eigen::Matrix<double, Eigen::Dynamic, 4, Eigen::RowMajor> B(L.np, 4);
+      for (int i = 0; i < B.size(); ++i) B.data()[i] = unit(gen);
+      auto Y = B;
+      Eigen::Matrix<double, 3, 4> P;
+      ppcm::LimbElimination e;
+      e.prepare(p.chain(j), data.kin[j], x.segment<3>(L.wrench(j)));
+      e.solve_and_project(Y, P);
+      const MatrixXd Yd = Y;
+      const MatrixXd residual = (block * Yd - MatrixXd(B)).cwiseAbs();
+      const MatrixXd scale = block.cwiseAbs() * Yd.cwiseAbs() + MatrixXd(B).cwiseAbs();
+      EXPECT_LT((residual.array() / scale.array()).maxCoeff(), 1e-13);
+      const MatrixXd Jp = data.kin[j].spatial_jacobian.rightCols(L.np);
+      const MatrixXd P_scale = Jp.cwiseAbs() * Yd.cwiseAbs();
+      EXPECT_LT(((MatrixXd(P) - Jp * Yd).cwiseAbs().array() / P_scale.array()).maxCoeff(), 1e-13);
+      // And plain solve gives the same Y (the same operations in the same
+      // order: equal up to the compiler's contraction, if any).
+      auto Z = B;
+      e.solve(Z);
+      EXPECT_TRUE(matrices_near(MatrixXd(Z), Yd, 0.0, 1e-14));
+    }
   }
 }
 

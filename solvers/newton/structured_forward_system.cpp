@@ -38,15 +38,13 @@ bool StructuredForwardSystem::step(const Eigen::VectorXd& x, const Eigen::Vector
   auto& b = ws_.b;
   A.setZero();
   for (int j = 0; j < kNumLimbs; ++j) {
-    const auto Jp = data.kin[j].spatial_jacobian.rightCols(np);
     auto& Y = ws_.response[j];
     ws_.elimination[j].prepare(problem_.chain(j), data.kin[j], x.segment<3>(L.wrench(j)));
-    Y.leftCols<3>() = Jp.transpose();
+    Y.leftCols<3>() = data.kin[j].spatial_jacobian.rightCols(np).transpose();
     Y.col(3) = r.segment(L.joint_row(j), np);
-    ws_.elimination[j].solve(Y);
     // closure_j: Ctheta (X dF - y) + CP dpose = -r_c, with Ctheta = J_closure_tip Jp.
-    // lazyProduct: a 3 x np by np x 4 product is too small for GEMM's packing.
-    const Eigen::Matrix<double, 3, 4> JpY = Jp.lazyProduct(Y);
+    Eigen::Matrix<double, 3, 4> JpY;
+    ws_.elimination[j].solve_and_project(Y, JpY);
     A.block<3, 3>(3 * j, 3 * j) = data.J_closure_tip[j] * JpY.leftCols<3>();
     A.block<3, 3>(3 * j, 9) = data.J_closure_pose[j];
     b.segment<3>(3 * j) = -r.segment<3>(L.closure_row(j)) + data.J_closure_tip[j] * JpY.col(3);

@@ -26,6 +26,12 @@ class LimbElimination {
   void solve(Eigen::MatrixBase<Derived>&& B) const {
     solve(B);
   }
+  // The same, and P (3 x B's width) <- J_p B with J_p the passive columns
+  // of the spatial Jacobian, summed in the same pass: its last row is the
+  // substitution's own running sum of omega y (a separate 3 x np product
+  // read B again: 5 % of a warm forward solve at n = 20).
+  template <typename Derived, typename DerivedP>
+  void solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::MatrixBase<DerivedP>& P) const;
   // out (np x 2) <- K_J's block of passive rows and actuated columns
   // (q, psi): how the joint torques J_p^T F change with the inputs.
   template <typename Derived>
@@ -52,6 +58,28 @@ void LimbElimination::solve(Eigen::MatrixBase<Derived>& B) const {
     sum_omega_y += omega * y;
     sum_a_y += a * y;
   }
+}
+
+template <typename Derived, typename DerivedP>
+void LimbElimination::solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::MatrixBase<DerivedP>& P) const {
+  using Row = Eigen::Matrix<double, 1, Derived::ColsAtCompileTime, Eigen::RowMajor, 1, Derived::MaxColsAtCompileTime>;
+  const auto& J = kin_->spatial_jacobian;
+  const Eigen::VectorXd& K = chain_->passive_stiffness;
+  const int off = LimbChain::kNumActuated;
+  Row sum_omega_y = Row::Zero(B.cols()), sum_a_y = Row::Zero(B.cols());
+  Row sum_x_y = Row::Zero(B.cols()), sum_y_y = Row::Zero(B.cols());  // rows 0 and 1 of J_p B
+  for (Eigen::Index i = 0; i < B.rows(); ++i) {
+    const double omega = J(2, off + i), a = a_(off + i);
+    const Row y = (B.row(i) + a * sum_omega_y - omega * sum_a_y) * (1.0 / K(i));
+    B.row(i) = y;
+    sum_omega_y += omega * y;
+    sum_a_y += a * y;
+    sum_x_y += J(0, off + i) * y;
+    sum_y_y += J(1, off + i) * y;
+  }
+  P.row(0) = sum_x_y;
+  P.row(1) = sum_y_y;
+  P.row(2) = sum_omega_y;
 }
 
 template <typename Derived>
