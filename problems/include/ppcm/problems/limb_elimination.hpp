@@ -7,6 +7,9 @@
 // continuation's bordered factor (solvers/drive/src/bordered_factor.hpp).
 #pragma once
 
+#include <cstddef>
+#include <type_traits>
+
 #include <Eigen/Core>
 
 #include "ppcm/core/limb_chain.hpp"
@@ -38,6 +41,11 @@ class LimbElimination {
   void input_coupling(Eigen::MatrixBase<Derived>&& out) const;
 
  private:
+  // The substitution of solve; *P <- J_p B on the way, unless P is
+  // nullptr (a std::nullptr_t: no projection code at all).
+  template <typename Derived, typename Projection>
+  void substitute(Eigen::MatrixBase<Derived>& B, Projection P) const;
+
   const LimbChain* chain_ = nullptr;
   const LimbKinematics* kin_ = nullptr;
   Eigen::VectorXd a_;  // f . perp(v_i) for every joint of the chain
@@ -45,41 +53,40 @@ class LimbElimination {
 
 template <typename Derived>
 void LimbElimination::solve(Eigen::MatrixBase<Derived>& B) const {
+  substitute(B, nullptr);
+}
+
+template <typename Derived, typename DerivedP>
+void LimbElimination::solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::MatrixBase<DerivedP>& P) const {
+  substitute(B, &P);
+}
+
+template <typename Derived, typename Projection>
+void LimbElimination::substitute(Eigen::MatrixBase<Derived>& B, Projection P) const {
+  constexpr bool kProject = !std::is_same_v<Projection, std::nullptr_t>;
   // k_i y_i - sum_{k<i} (omega_k a_i - omega_i a_k) y_k = b_i, passive k, i only
   using Row = Eigen::Matrix<double, 1, Derived::ColsAtCompileTime, Eigen::RowMajor, 1, Derived::MaxColsAtCompileTime>;
   const auto& J = kin_->spatial_jacobian;
   const Eigen::VectorXd& K = chain_->passive_stiffness;
   const int off = LimbChain::kNumActuated;
   Row sum_omega_y = Row::Zero(B.cols()), sum_a_y = Row::Zero(B.cols());
+  Row sum_x_y = Row::Zero(B.cols()), sum_y_y = Row::Zero(B.cols());  // rows 0 and 1 of J_p B (kProject)
   for (Eigen::Index i = 0; i < B.rows(); ++i) {
     const double omega = J(2, off + i), a = a_(off + i);
     const Row y = (B.row(i) + a * sum_omega_y - omega * sum_a_y) * (1.0 / K(i));
     B.row(i) = y;
     sum_omega_y += omega * y;
     sum_a_y += a * y;
+    if constexpr (kProject) {
+      sum_x_y += J(0, off + i) * y;
+      sum_y_y += J(1, off + i) * y;
+    }
   }
-}
-
-template <typename Derived, typename DerivedP>
-void LimbElimination::solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::MatrixBase<DerivedP>& P) const {
-  using Row = Eigen::Matrix<double, 1, Derived::ColsAtCompileTime, Eigen::RowMajor, 1, Derived::MaxColsAtCompileTime>;
-  const auto& J = kin_->spatial_jacobian;
-  const Eigen::VectorXd& K = chain_->passive_stiffness;
-  const int off = LimbChain::kNumActuated;
-  Row sum_omega_y = Row::Zero(B.cols()), sum_a_y = Row::Zero(B.cols());
-  Row sum_x_y = Row::Zero(B.cols()), sum_y_y = Row::Zero(B.cols());  // rows 0 and 1 of J_p B
-  for (Eigen::Index i = 0; i < B.rows(); ++i) {
-    const double omega = J(2, off + i), a = a_(off + i);
-    const Row y = (B.row(i) + a * sum_omega_y - omega * sum_a_y) * (1.0 / K(i));
-    B.row(i) = y;
-    sum_omega_y += omega * y;
-    sum_a_y += a * y;
-    sum_x_y += J(0, off + i) * y;
-    sum_y_y += J(1, off + i) * y;
+  if constexpr (kProject) {
+    P->row(0) = sum_x_y;
+    P->row(1) = sum_y_y;
+    P->row(2) = sum_omega_y;
   }
-  P.row(0) = sum_x_y;
-  P.row(1) = sum_y_y;
-  P.row(2) = sum_omega_y;
 }
 
 template <typename Derived>
