@@ -301,11 +301,13 @@ TEST(LimbKinematics, TipForceHessian) {
 }
 
 // The kinematics' sin a and 1 - cos a against long double references
-// (1 - cos a as 2 sin^2(a/2), free of cancellation) on both branches: the
-// series (|a| <= 0.5) and libm beyond. Measured, in ulp (2^-52 relative):
-// 1.5 on the series in Estrin's form (1.2 in Horner's), 2.0 on the libm
-// branch (s^2 / (1 + c)); 4 ulp is the bound. A wrong or missing
-// coefficient shows as 1e-12 relative (the a^15 term at 0.5) or far more.
+// (1 - cos a as 2 sin^2(a/2), free of cancellation) on the three branches:
+// the short series (|a| <= 1/8), the long one (|a| <= 0.5) and libm
+// beyond. Measured, in ulp (2^-52 relative): 1.5 on the series in
+// Estrin's form (1.2 in Horner's), 2.0 on the libm branch (s^2 / (1 + c));
+// 4 ulp is the bound. A wrong or missing coefficient shows as 1e-12
+// relative (the a^15 term at 0.5; the a^9 term at 1/8 is 2e-13) or far
+// more.
 TEST(SmallAngle, SinAndOneMinusCosAreCorrectlyRoundedToAFewUlp) {
   double worst = 0;
   for (int i = -2000; i <= 2000; ++i) {
