@@ -161,6 +161,14 @@ void check_small_lu(unsigned seed) {
   EXPECT_LT((A * x - b).norm(), 1e-12 * b.norm() * A.norm());
   EXPECT_LT((x - reference).norm(), 1e-10 * reference.norm());
   EXPECT_GT(lu.pivot_ratio(), 0.0);
+  // Several right-hand sides at once: the vector solve column by column
+  // (the same operations in the same order, up to the compiler's
+  // contraction).
+  const Eigen::Matrix<double, N, 3> B = Eigen::Matrix<double, N, 3>::Random();
+  const Eigen::Matrix<double, N, 3> X = lu.solve(B);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT((X.col(c) - lu.solve(Eigen::Matrix<double, N, 1>(B.col(c)))).norm(), 1e-14 * X.col(c).norm()) << c;
+  EXPECT_LT((A * X - B).norm(), 1e-12 * B.norm() * A.norm());
   A.col(N / 2).setZero();
   lu.compute(A);
   EXPECT_EQ(lu.pivot_ratio(), 0.0);
@@ -168,6 +176,7 @@ void check_small_lu(unsigned seed) {
 
 TEST(SmallLu, SolvesLikeEigensPartialPivLu) {
   for (unsigned seed : {1u, 2u, 3u}) {
+    check_small_lu<3>(seed);
     check_small_lu<12>(seed);
     check_small_lu<27>(seed);
   }

@@ -95,7 +95,7 @@ class ArrowheadSolve {
     Eigen::Matrix3d S = A.block<3, 3>(9, 9);
     for (int j = 0; j < kNumLimbs; ++j) {
       if (!(D_[j].compute(A.block<3, 3>(3 * j, 3 * j)) > kSingularBlock)) return false;
-      for (int c = 0; c < 3; ++c) DinvP_[j].col(c) = D_[j].solve(A.block<3, 1>(3 * j, 9 + c));
+      DinvP_[j] = D_[j].solve(Eigen::Matrix3d(A.block<3, 3>(3 * j, 9)));
       S.noalias() -= A.block<3, 3>(9, 3 * j) * DinvP_[j];
     }
     return S_.compute(S) > kRegularSchur;

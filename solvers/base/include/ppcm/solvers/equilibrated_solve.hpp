@@ -31,10 +31,17 @@ class SmallLu {
     lu_ = A;
     for (int k = 0; k < N; ++k) {
       int p = k;
-      for (int i = k + 1; i < N; ++i)
-        if (std::abs(lu_(i, k)) > std::abs(lu_(p, k))) p = i;
+      double largest = std::abs(lu_(k, k));
+      for (int i = k + 1; i < N; ++i) {
+        const double v = std::abs(lu_(i, k));
+        if (v > largest) {
+          largest = v;
+          p = i;
+        }
+      }
       perm_[k] = p;
-      if (p != k) lu_.row(k).swap(lu_.row(p));
+      if (p != k)
+        for (int j = 0; j < N; ++j) std::swap(lu_(k, j), lu_(p, j));
       const double pivot = lu_(k, k);
       if (pivot == 0.0) continue;  // singular: the pivot ratio says so
       for (int i = k + 1; i < N; ++i) lu_(i, k) /= pivot;
@@ -60,6 +67,21 @@ class SmallLu {
       b(i) /= lu_(i, i);
     }
     return b;
+  }
+  // A^-1 B for several right-hand sides at once: the substitutions run on
+  // B's rows, so the columns go together (D_j^-1 P_j of the arrowhead
+  // solve took three vector solves, a fifth of its factorisation).
+  template <int Cols>
+  Eigen::Matrix<double, N, Cols> solve(Eigen::Matrix<double, N, Cols> B) const {
+    for (int k = 0; k < N; ++k)
+      if (perm_[k] != k) B.row(k).swap(B.row(perm_[k]));
+    for (int i = 1; i < N; ++i)
+      for (int k = 0; k < i; ++k) B.row(i) -= lu_(i, k) * B.row(k);
+    for (int i = N - 1; i >= 0; --i) {
+      for (int k = i + 1; k < N; ++k) B.row(i) -= lu_(i, k) * B.row(k);
+      B.row(i) /= lu_(i, i);
+    }
+    return B;
   }
 
  private:
@@ -108,6 +130,10 @@ class SmallEquilibratedLu {
     return lu_.pivot_ratio();
   }
   Vector solve(const Vector& b) const { return eq_.col.cwiseProduct(lu_.solve(eq_.row.cwiseProduct(b))); }
+  template <int Cols>
+  Eigen::Matrix<double, N, Cols> solve(const Eigen::Matrix<double, N, Cols>& B) const {
+    return eq_.col.asDiagonal() * lu_.solve(Eigen::Matrix<double, N, Cols>(eq_.row.asDiagonal() * B));
+  }
 
  private:
   Equilibration<Eigen::Matrix<double, N, N>> eq_;
