@@ -84,9 +84,10 @@ TEST(Allocations, NoneInsideANewtonIteration) {
   }
 }
 
-// The structured backend keeps its workspace across solves: once it fits,
-// a solve allocates only its O(1) bookkeeping (the iteration's vectors, the
-// report's history), as often at n = 80 as at n = 10.
+// The structured backend keeps its workspace and the iteration's vectors
+// across solves: once they fit, a solve allocates only its O(1)
+// bookkeeping (the report's history and message), as often at n = 80 as at
+// n = 10.
 TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
   if (!kCountsAllocations) GTEST_SKIP() << "a sanitizer replaces malloc";
   long counts[2];
@@ -112,11 +113,11 @@ TEST(Allocations, ARepeatedSolveAllocatesAsOftenAtEveryN) {
     ASSERT_GT(rep.iterations, 0);
   }
   EXPECT_EQ(counts[0], counts[1]);
-  // 9 today: newton_solve's four vectors, the history, the report's
-  // strings and its copy to the caller. A workspace rebuilt per solve would
-  // add at least 10 (ForwardData's 6 buffers, the 3 limbs' response
-  // matrices, the state copy).
-  EXPECT_LE(counts[1], 12) << "allocations in a repeated solve";
+  // 3 today: the report's history and its message. (9 while newton_solve
+  // had vectors of its own and the report was copied to the caller.) A
+  // workspace rebuilt per solve would add at least 10 (ForwardData's 6
+  // buffers, the 3 limbs' response matrices, the state copy).
+  EXPECT_LE(counts[1], 4) << "allocations in a repeated solve";
 }
 
 // The O(n) analysis keeps its buffers per thread: once they fit (the same

@@ -35,9 +35,9 @@ class NewtonBackend final : public ForwardBackend {
                              Eigen::VectorXd* x) override {
     SolveReport rep;
     const auto run = [&](NewtonSystem& system) {
-      if (deflation.roots.empty()) return newton_solve(system, options_, x);
+      if (deflation.roots.empty()) return newton_solve(system, options_, x, &buffers_);
       DeflatedSystem deflated(system, deflation);
-      return newton_solve(deflated, options_, x);
+      return newton_solve(deflated, options_, x, &buffers_);
     };
     const bool seek = seek_stable_ && deflation.roots.empty();
     const Eigen::VectorXd x0 = seek ? *x : Eigen::VectorXd();  // the start, for seek_stable only
@@ -107,6 +107,7 @@ class NewtonBackend final : public ForwardBackend {
   // Reused by every solve of this backend (structured only): a solve
   // allocates nothing once the workspace fits the problem's size.
   StructuredNewtonWorkspace workspace_;
+  NewtonBuffers buffers_;  // the iteration's vectors, both kinds
   static constexpr int kDescentIterations = 200;
 };
 

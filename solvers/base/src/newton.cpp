@@ -36,13 +36,20 @@ std::string six_digits(double v) {
 }
 }  // namespace
 
-SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::VectorXd* x) {
-  SolveGuard finish("newton");
-  if (!finish.open(opt, *x, system.num_unknowns())) return finish.report();
-  SolveReport& rep = finish.report();
+SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::VectorXd* x,
+                         NewtonBuffers* buffers) {
+  SolveGuard guard("newton");
+  if (!guard.open(opt, *x, system.num_unknowns())) return guard.report();
+  // Each exit hands the report over (release): no copy of its history.
+  const auto finish = [&guard](SolveStatus status, std::string message) {
+    return guard.release(status, std::move(message));
+  };
+  SolveReport& rep = guard.report();
   rep.history.reserve(opt.max_iterations);  // no allocation inside the iterations
 
-  Eigen::VectorXd r, dx, xt, rt;
+  NewtonBuffers own;
+  NewtonBuffers& b = buffers ? *buffers : own;
+  Eigen::VectorXd &r = b.r, &dx = b.dx, &xt = b.xt, &rt = b.rt;
   if (!system.residual(*x, &r)) return finish(SolveStatus::kNumericalFailure, "the residual cannot be evaluated at the start");
   rep.residual_inf = r.lpNorm<Eigen::Infinity>();
   for (int it = 1;; ++it) {

@@ -50,7 +50,7 @@ double SolveGuard::elapsed_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
-SolveReport SolveGuard::finish(SolveStatus status, std::string message) {
+void SolveGuard::close(SolveStatus status, std::string message) {
   if (status != SolveStatus::kConverged && status != SolveStatus::kInvalidOptions && deadline_.passed()) {
     status = SolveStatus::kTimeLimit;
     message = "the time limit ran out (" + message + ")";
@@ -58,7 +58,16 @@ SolveReport SolveGuard::finish(SolveStatus status, std::string message) {
   report_.status = status;
   report_.message = std::move(message);
   report_.time_s = elapsed_s();
+}
+
+SolveReport SolveGuard::finish(SolveStatus status, std::string message) {
+  close(status, std::move(message));
   return report_;
+}
+
+SolveReport SolveGuard::release(SolveStatus status, std::string message) {
+  close(status, std::move(message));
+  return std::move(report_);
 }
 
 }  // namespace ppcm

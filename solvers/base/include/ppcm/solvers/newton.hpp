@@ -44,8 +44,16 @@ class NewtonSystem {
   virtual bool step(const Eigen::VectorXd& x, const Eigen::VectorXd& r, Eigen::VectorXd* dx, NewtonStep* info) = 0;
 };
 
+// The iteration's vectors (residual, step, trial point and its residual),
+// kept by a caller that solves repeatedly, as a backend does: a solve then
+// allocates none of them (they were 4 of a warm solve's 9 allocations).
+struct NewtonBuffers {
+  Eigen::VectorXd r, dx, xt, rt;
+};
+
 // Iterates from *x. On kConverged, *x is the solution; otherwise *x is the
-// last iterate, which is not an answer.
-SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& options, Eigen::VectorXd* x);
+// last iterate, which is not an answer. buffers: null for vectors of its own.
+SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& options, Eigen::VectorXd* x,
+                         NewtonBuffers* buffers = nullptr);
 
 }  // namespace ppcm

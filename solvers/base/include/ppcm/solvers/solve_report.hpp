@@ -94,9 +94,14 @@ class SolveGuard {
 
   SolveReport finish(SolveStatus status, std::string message);
   SolveReport operator()(SolveStatus status, std::string message) { return finish(status, std::move(message)); }
+  // As finish, moving the report out (its history and message not copied):
+  // for the last use of the guard, whose report() is empty after it.
+  SolveReport release(SolveStatus status, std::string message);
   double elapsed_s() const;
 
  private:
+  void close(SolveStatus status, std::string message);
+
   SolveReport report_;
   std::chrono::steady_clock::time_point start_;
   Deadline deadline_;
