@@ -543,14 +543,17 @@ TEST(Modes, LimitsAndOptions) {
   r = find_modes(man, kMirrorInputs, Wrench::Zero(), o);
   EXPECT_TRUE(r.time_limit_reached);
   EXPECT_FALSE(r.found());
-  EXPECT_NE(r.status, SolveStatus::kConverged);
+  // No solve began: the status is the limit's, and no empty "last solve".
+  EXPECT_EQ(r.status, SolveStatus::kTimeLimit);
   EXPECT_NE(r.message.find("time limit"), std::string::npos) << r.message;
+  EXPECT_EQ(r.message.find("last solve"), std::string::npos) << r.message;
 
   // The limit also stops a start under way: at n = 2000 the first
   // continuation took about 12 ms on the development machine (more in the
   // sanitized build), an order above the 1 ms limit, so nothing is found.
   // Before the limit was every solve's deadline, that continuation ran on
-  // and found the equilibrium.
+  // and found the equilibrium. (Should the set-up before the first start
+  // take the whole 1 ms on a loaded machine, the outcome is the same.)
   {
     Model fine = default_model();
     fine.discretization.segments = 2000;

@@ -57,10 +57,9 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref,
     R.leftCols<3>() = Jp.transpose();
     elim_[j].input_coupling(R.middleCols<2>(3));
     R.col(5) = r.segment(FL.joint_row(j), np);
-    elim_[j].solve(R);
     // Closure rows: Ctheta dtheta + C_u du_j = -r_c, dtheta = X dF + U du_j - Y.
-    // lazyProduct: 3 x np by np x 6 is too small for GEMM's packing.
-    const Eigen::Matrix<double, 3, 6> JpR = Jp.lazyProduct(R);
+    Eigen::Matrix<double, 3, 6> JpR;
+    elim_[j].solve_and_project(R, JpR);
     const Eigen::Matrix3d& Jc = data_.J_closure_tip[j];
     A.block<3, 3>(3 * j, 6 + 3 * j) = Jc * JpR.leftCols<3>();
     A.block<3, 2>(3 * j, 2 * j) = Jc * (JpR.middleCols<2>(3) + Js.leftCols<2>());

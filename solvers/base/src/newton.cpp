@@ -49,6 +49,7 @@ SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& opt, Eigen::
 
   NewtonBuffers own;
   NewtonBuffers& b = buffers ? *buffers : own;
+  eigen_assert(x != &b.r && x != &b.dx && x != &b.xt && x != &b.rt);
   Eigen::VectorXd &r = b.r, &dx = b.dx, &xt = b.xt, &rt = b.rt;
   if (!system.residual(*x, &r)) return finish(SolveStatus::kNumericalFailure, "the residual cannot be evaluated at the start");
   rep.residual_inf = r.lpNorm<Eigen::Infinity>();

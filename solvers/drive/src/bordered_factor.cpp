@@ -46,10 +46,11 @@ bool BorderedFactor::compute(const ForwardEquilibrium& problem, const ForwardDat
     Y.resize(np, 4);
     Y.leftCols<3>() = -Jp.transpose();
     Y.col(3) = g_t.segment(L.joint_row(j), np);
-    elimination_[j].solve(Y);
+    Eigen::Matrix<double, 3, 4> JpY;
+    elimination_[j].solve_and_project(Y, JpY);
     // - M_RT T^-1 M_JZ: the closure's rows through the tip twist Jp theta,
     // the border row through its joint entries.
-    const Eigen::Matrix<double, 3, 4> closure = closure_tip_[j] * (Jp * Y);
+    const Eigen::Matrix<double, 3, 4> closure = closure_tip_[j] * JpY;
     const Eigen::Matrix<double, 1, 4> border = border_joints_.segment(L.theta(j), np).transpose() * Y;
     S.block<3, 3>(3 * j, 3 * j) -= closure.leftCols<3>();
     S.block<3, 1>(3 * j, 12) -= closure.col(3);

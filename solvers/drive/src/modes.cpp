@@ -354,7 +354,8 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   // start: one continuation or descent at thousands of segments can take
   // longer than the whole budget.
   if (opt.time_limit_s > 0) {
-    const Deadline limit = Deadline::in(opt.time_limit_s);
+    Deadline limit;  // on the same clock as may_start's budget, from t0
+    limit.at = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt.time_limit_s));
     if (limit.at < backend_options.deadline.at) backend_options.deadline = limit;
   }
   std::unique_ptr<ForwardBackend> backend = make_forward_backend(opt.solver, backend_options);
@@ -474,6 +475,9 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   result.time_s = search.elapsed();
   result.status = result.found() ? SolveStatus::kConverged : search.last_failure().status;
   if (!result.found() && result.status == SolveStatus::kConverged) result.status = SolveStatus::kNoProgress;
+  // Nothing found and the limit reached: that is why (also where no solve
+  // had even begun, and last_failure() is an empty report).
+  if (!result.found() && result.time_limit_reached) result.status = SolveStatus::kTimeLimit;
 
   std::ostringstream os;
   const int stable = result.num_stable();
@@ -493,7 +497,7 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   else if (!exhausted) os << "; stopped after " << opt.max_rounds << " rounds of bow-flipped starts, the last still finding new equilibria";
   else os << "; the last round found no new equilibrium";
   os << continuation_note;
-  if (!result.found()) os << " (last solve: " << search.last_failure().message << ")";
+  if (!result.found() && !search.last_failure().message.empty()) os << " (last solve: " << search.last_failure().message << ")";
   os << ". This is the list of what was found, not a proof that no other equilibrium exists.";
   result.message = os.str();
   return result;

@@ -7,7 +7,7 @@ namespace ppcm {
 
 // sin a and 1 - cos a. A strip's joints bend by a few hundredths of a
 // radian each, so most angles take the Taylor series (|a| <= 0.5: the first
-// omitted terms, a^17/17! and a^18/18!, are below 1e-20, under half an ulp);
+// omitted terms, a^17/17! and a^18/18!, are below 5e-20 relative, under half an ulp);
 // it is cheaper than libm's sincos and gives 1 - cos a with no
 // cancellation. Larger angles (the revolute input) go to libm.
 // The polynomials in a^2 are evaluated in Estrin's form (pairs, then pairs
@@ -17,7 +17,7 @@ namespace ppcm {
 //
 // The joints of a strip at n >= 20 mostly bend by less than 1/8 rad; there
 // the series stops at a^9 and a^10 (the first omitted terms, a^11/11! and
-// a^12/12!, are below 2.4e-17 relative, a fifth of an ulp): 10 of the 16
+// a^12/12!, are below 2.4e-17 relative, a tenth of 2^-52): 10 of the 16
 // terms, a sixth of the forward kinematics' arithmetic per joint.
 inline void small_angle_sin_omc(double a, double* sin_a, double* one_minus_cos_a) {
   if (std::abs(a) <= 0.125) {

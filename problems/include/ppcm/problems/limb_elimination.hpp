@@ -32,7 +32,8 @@ class LimbElimination {
   // The same, and P (3 x B's width) <- J_p B with J_p the passive columns
   // of the spatial Jacobian, summed in the same pass: its last row is the
   // substitution's own running sum of omega y (a separate 3 x np product
-  // read B again: 5 % of a warm forward solve at n = 20).
+  // read B again: 5 % of a warm forward solve at n = 20). Used by the
+  // forward step, the inverse Gauss-Newton and the bordered factor.
   template <typename Derived, typename DerivedP>
   void solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::MatrixBase<DerivedP>& P) const;
   // out (np x 2) <- K_J's block of passive rows and actuated columns
@@ -42,7 +43,7 @@ class LimbElimination {
 
  private:
   // The substitution of solve; *P <- J_p B on the way, unless P is
-  // nullptr (a std::nullptr_t: no projection code at all).
+  // nullptr (a std::nullptr_t: no projection arithmetic).
   template <typename Derived, typename Projection>
   void substitute(Eigen::MatrixBase<Derived>& B, Projection P) const;
 
@@ -64,6 +65,7 @@ void LimbElimination::solve_and_project(Eigen::MatrixBase<Derived>& B, Eigen::Ma
 template <typename Derived, typename Projection>
 void LimbElimination::substitute(Eigen::MatrixBase<Derived>& B, Projection P) const {
   constexpr bool kProject = !std::is_same_v<Projection, std::nullptr_t>;
+  if constexpr (kProject) eigen_assert(P->rows() == 3 && P->cols() == B.cols());
   // k_i y_i - sum_{k<i} (omega_k a_i - omega_i a_k) y_k = b_i, passive k, i only
   using Row = Eigen::Matrix<double, 1, Derived::ColsAtCompileTime, Eigen::RowMajor, 1, Derived::MaxColsAtCompileTime>;
   const auto& J = kin_->spatial_jacobian;

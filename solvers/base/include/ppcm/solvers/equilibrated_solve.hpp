@@ -57,17 +57,7 @@ class SmallLu {
     const auto d = lu_.diagonal().cwiseAbs();
     return d.maxCoeff() > 0 ? d.minCoeff() / d.maxCoeff() : 0.0;
   }
-  Vector solve(Vector b) const {
-    for (int k = 0; k < N; ++k)
-      if (perm_[k] != k) std::swap(b(k), b(perm_[k]));
-    for (int i = 1; i < N; ++i)
-      for (int k = 0; k < i; ++k) b(i) -= lu_(i, k) * b(k);
-    for (int i = N - 1; i >= 0; --i) {
-      for (int k = i + 1; k < N; ++k) b(i) -= lu_(i, k) * b(k);
-      b(i) /= lu_(i, i);
-    }
-    return b;
-  }
+  Vector solve(const Vector& b) const { return solve<1>(b); }
   // A^-1 B for several right-hand sides at once: the substitutions run on
   // B's rows, so the columns go together (D_j^-1 P_j of the arrowhead
   // solve took three vector solves, a fifth of its factorisation).
@@ -129,7 +119,7 @@ class SmallEquilibratedLu {
     lu_.compute(scaled);
     return lu_.pivot_ratio();
   }
-  Vector solve(const Vector& b) const { return eq_.col.cwiseProduct(lu_.solve(eq_.row.cwiseProduct(b))); }
+  Vector solve(const Vector& b) const { return solve<1>(b); }
   template <int Cols>
   Eigen::Matrix<double, N, Cols> solve(const Eigen::Matrix<double, N, Cols>& B) const {
     return eq_.col.asDiagonal() * lu_.solve(Eigen::Matrix<double, N, Cols>(eq_.row.asDiagonal() * B));

@@ -52,7 +52,8 @@ struct NewtonBuffers {
 };
 
 // Iterates from *x. On kConverged, *x is the solution; otherwise *x is the
-// last iterate, which is not an answer. buffers: null for vectors of its own.
+// last iterate, which is not an answer. buffers: null for vectors of its
+// own; otherwise none of them may be *x itself.
 SolveReport newton_solve(NewtonSystem& system, const NewtonOptions& options, Eigen::VectorXd* x,
                          NewtonBuffers* buffers = nullptr);
 

@@ -95,7 +95,8 @@ class SolveGuard {
   SolveReport finish(SolveStatus status, std::string message);
   SolveReport operator()(SolveStatus status, std::string message) { return finish(status, std::move(message)); }
   // As finish, moving the report out (its history and message not copied):
-  // for the last use of the guard, whose report() is empty after it.
+  // for the last use of the guard, whose report() is not to be read after
+  // it (moved from).
   SolveReport release(SolveStatus status, std::string message);
   double elapsed_s() const;
 
