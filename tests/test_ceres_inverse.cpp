@@ -16,6 +16,7 @@
 #include "ppcm/solvers/forward_backend.hpp"
 #include "ppcm/solvers/forward_solve.hpp"
 #include "ppcm/solvers/inverse_backend.hpp"
+#include "ppcm/solvers/inverse_solve.hpp"
 #include "ppcm/problems/compliance_sensitivity.hpp"
 
 namespace ppcm {
@@ -78,9 +79,10 @@ TEST(CeresInverse, NearestAgreesWithNewtonAndRoundTrips) {
     ASSERT_TRUE(rn.converged()) << rn.message;
     EXPECT_LE(rc.residual_inf, kTolerance);
     EXPECT_LE(residual_inf(p, yc), kTolerance);
-    // Both stop on first-order optimality of their own kind (newton: tangent
-    // step below 1e-7 in the W metric; ceres: unbalanced gradient below 1e-6
-    // of |grad f|): measured 2e-9 to 3e-8 apart in the inputs (m, rad).
+    // Both stop on first-order optimality of their own kind (newton: a
+    // tangent step whose gain is within f's round-off, 2e-7 or less in the
+    // W metric; ceres: unbalanced gradient below 1e-6 of |grad f|):
+    // measured 2e-9 to 1.2e-7 apart in the inputs (m, rad).
     EXPECT_LT((yc - yn).head<6>().lpNorm<Eigen::Infinity>(), 1e-6) << pose.transpose();
     double fc = 0, fn = 0;
     nearest.evaluate(p, yc, &fc, nullptr);
@@ -91,6 +93,35 @@ TEST(CeresInverse, NearestAgreesWithNewtonAndRoundTrips) {
     EXPECT_LT((round_trip(p, yc) - pose).lpNorm<Eigen::Infinity>(), 1e-8) << pose.transpose();
     EXPECT_EQ(rc.iterations, static_cast<int>(rc.history.size()));
   }
+}
+
+TEST(CeresInverse, ConfirmsNewtonsOptimumWhereNewtonsStepsOvershoot) {
+  // Here newton's Gauss-Newton model (no curvature of the solution set)
+  // overshoots on the first, unstable optimum: the tangent steps shrink
+  // slowly until the last ones change f by its round-off only. newton now
+  // stops there, certified by its multipliers, and the search for a stable
+  // optimum follows; it used to fail with "no decrease of the objective"
+  // (a refused tangent step of 2.7e-7, above a fixed 1e-7 threshold).
+  // Ceres, started at the optimum returned, must stay at it: a local
+  // minimum of `nearest`.
+  const Model m = default_model();
+  NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  const Pose pose(-0.04, 0.22, 0.3);
+  InverseSolveOptions o;
+  o.solver = "newton";
+  const InverseResult rn = solve_inverse(m, pose, Wrench::Zero(), nearest, o);
+  ASSERT_TRUE(rn.report.converged()) << rn.report.message;
+  EXPECT_NE(rn.report.message.find("optimal to round-off"), std::string::npos) << rn.report.message;
+  InverseEquilibrium p(m, pose, Wrench::Zero());
+  Eigen::VectorXd yc = rn.y;
+  const SolveReport rc = make_inverse_backend("ceres", InverseBackendOptions{})->solve(p, nearest, &yc);
+  ASSERT_TRUE(rc.converged()) << rc.message;
+  // As in NearestAgreesWithNewtonAndRoundTrips.
+  EXPECT_LT((yc - rn.y).head<6>().lpNorm<Eigen::Infinity>(), 1e-6);
+  double fc = 0;
+  nearest.evaluate(p, yc, &fc, nullptr);
+  EXPECT_NEAR(fc, rn.objective_value.value(), 1e-7 * fc);
+  EXPECT_LT((round_trip(p, rn.y) - pose).lpNorm<Eigen::Infinity>(), 1e-8);
 }
 
 TEST(CeresInverse, NearestFromAnInfeasibleStart) {

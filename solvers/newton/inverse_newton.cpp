@@ -1,6 +1,7 @@
 #include "ppcm/solvers/newton/newton_backends.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <sstream>
 
 #include "ppcm/solvers/equilibrated_solve.hpp"
@@ -20,11 +21,13 @@ class InverseNewton final : public InverseBackend {
                   SolveGuard& finish) override;
 
  private:
-  // The step at y; false when the linear algebra fails.
   // The Gauss-Newton step at y (data_ evaluated at y, residual r) towards
-  // u_ref in the metric W; false when the linear algebra fails.
+  // u_ref in the metric W; false when the linear algebra fails. If
+  // round_off is given: how much the objective at y is uncertain because
+  // y is an equilibrium only to round-off, |mu o b|_2 (mu the
+  // multipliers, b the reduced equations' right-hand side at y).
   bool step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W, const Eigen::VectorXd& y,
-            const Eigen::VectorXd& r, Eigen::VectorXd* dy);
+            const Eigen::VectorXd& r, Eigen::VectorXd* dy, double* round_off = nullptr);
   // Newton steps that stay nearest to the current inputs until the
   // equilibrium holds at y; false if it cannot be restored.
   bool restore(const InverseEquilibrium& problem, const Inputs& W, Eigen::VectorXd* y, Eigen::VectorXd* r, int* steps);
@@ -36,10 +39,12 @@ class InverseNewton final : public InverseBackend {
   // in one substitution pass (row-major: the pass runs down the rows).
   std::array<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>, kNumLimbs> response_;
   EquilibratedSolve<Eigen::Matrix<double, 27, 27>> kkt_solve_;
+  static constexpr double kMaxUncertainty = 1e-9;  // relative to 1 + f
 };
 
 bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W,
-                         const Eigen::VectorXd& y, const Eigen::VectorXd& r, Eigen::VectorXd* dy) {
+                         const Eigen::VectorXd& y, const Eigen::VectorXd& r, Eigen::VectorXd* dy,
+                         double* round_off) {
   const InverseLayout& L = problem.layout();
   const ForwardLayout& FL = problem.forward().layout();
   const int np = L.np;
@@ -78,6 +83,11 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref,
   NewtonStep info;
   kkt_solve_.solve(K, rhs, 1e-13, &sol, &info);
   if (!sol.allFinite()) return false;
+  // f* moves by mu . db when the equations move by db (first order); the
+  // terms of b are round-off of either sign, so their sum's spread is the
+  // 2-norm of the products (|mu|_1 |b|_inf, the worst case, was measured
+  // 1e3 to 1e4 times the changes of f actually seen).
+  if (round_off) *round_off = sol.tail<12>().cwiseProduct(b).norm();
   dy->resize(L.size());
   dy->head<6>() = sol.head<6>();
   for (int j = 0; j < kNumLimbs; ++j) {
@@ -136,14 +146,15 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
   rep.residual_inf = r.lpNorm<Eigen::Infinity>();
   rep.iterations = steps;
   if (options_.stop_when_feasible) return finish(SolveStatus::kConverged, "feasible");
-  double f = 0.0, ft = 0.0, radius = 0.25;
+  double f = 0.0, radius = 0.25;
   objective.evaluate(problem, *y, &f, nullptr);
   // Converged when the tangent step towards the reference vanishes: the
   // projected gradient of `nearest` is zero (first-order optimality).
   const double step_tolerance = 1e-10;
   for (int it = 1; it <= options_.max_iterations; ++it) {
     if (options_.deadline.passed()) return finish(SolveStatus::kTimeLimit, "the time limit ran out");
-    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference, W, *y, r, &dy))
+    double round_off = 0.0;
+    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference, W, *y, r, &dy, &round_off))
       return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
     const double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
     rep.iterations = it;
@@ -152,26 +163,49 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
       os << "converged in " << it << " iterations (" << steps << " restoration steps), |r|_inf = " << rep.residual_inf;
       return finish(SolveStatus::kConverged, os.str());
     }
+    // What the whole step would gain on the model, 1/2 |du|_W^2 at the
+    // model's optimum (with g = W (u - u_ref), -(g . du + 1/2 du^T W du)).
+    const Inputs d = y->head<6>() - nearest->reference;
+    const Inputs du = dy.head<6>();
+    const double predicted = -(W.cwiseProduct(d).dot(du) + 0.5 * du.dot(W.cwiseProduct(du)));
     if (size > radius) dy *= radius / size;
     yt = *y + dy;
-    if (restore(problem, W, &yt, &rt, &steps) && objective.evaluate(problem, yt, &ft, nullptr) && ft < f) {
+    // f(u + D) - f(u) = (d + D/2)^T W D, from the inputs' difference: no
+    // cancellation between two values of f, which would lose eps f.
+    double change = INFINITY;
+    if (restore(problem, W, &yt, &rt, &steps)) {
+      const Inputs D = yt.head<6>() - y->head<6>();
+      change = (d + 0.5 * D).dot(W.cwiseProduct(D));
+    }
+    if (change < 0) {
       y->swap(yt);
-      f = ft;
+      objective.evaluate(problem, *y, &f, nullptr);
       rep.residual_inf = rt.lpNorm<Eigen::Infinity>();
       radius = std::min(1.0, 2.0 * radius);
       rep.history.push_back({it, rep.residual_inf, dy.lpNorm<Eigen::Infinity>(), 1.0, false});
     } else {
-      // Below 1e-7 (rad, or l * 1e-7 in q) the restoration's round-off
-      // (|r| ~ 1e-11) outweighs the objective's decrease: the inputs are
-      // optimal to that precision.
-      if (size <= 1e-7) {
+      // Optimal to round-off when even the whole step's gain is below
+      // what the equilibrium's own round-off makes of f at two points:
+      // no step can show a decrease any more. Where the strips are
+      // straight the equations are nearly singular, mu is huge and the
+      // uncertainty (2e-6 and more, measured) certifies nothing: the cap.
+      const double uncertainty = 2.0 * round_off;
+      const bool certified = uncertainty <= kMaxUncertainty * (1.0 + f);
+      if (certified && predicted <= uncertainty) {
         std::ostringstream os;
-        os << "converged in " << it << " iterations (" << steps << " restoration steps; optimal to "
-           << size << " in the inputs), |r|_inf = " << rep.residual_inf;
+        os << "converged in " << it << " iterations (" << steps << " restoration steps; optimal to round-off: the "
+           << "tangent step of " << size << " in the inputs predicts a change of f by " << -predicted
+           << ", within its uncertainty " << uncertainty << "), |r|_inf = " << rep.residual_inf;
         return finish(SolveStatus::kConverged, os.str());
       }
       radius *= 0.25;
-      if (radius < 1e-12) return finish(SolveStatus::kNoProgress, "no decrease of the objective along the solution set");
+      if (radius < 1e-12) {
+        std::ostringstream os;
+        os << "no decrease of the objective along the solution set";
+        if (!certified)
+          os << " (the equilibrium equations are nearly singular here: f is uncertain by " << uncertainty << ")";
+        return finish(SolveStatus::kNoProgress, os.str());
+      }
     }
   }
   std::ostringstream os;
