@@ -54,14 +54,14 @@ Eigen::VectorXd clamped_start(const ForwardEquilibrium& problem, const Pose& pos
 }  // namespace
 
 ForwardResult equilibrium_result(const ForwardEquilibrium& problem, const Eigen::VectorXd& x, SolveReport report,
-                                 bool require_stable) {
+                                 bool require_stable, const EquilibriumAnalysis* analysis) {
   ForwardResult r;
   r.inputs = problem.inputs();
   r.load = problem.load();
   r.state = x;
   r.report = std::move(report);
   if (!r.report.converged()) return r;
-  r.analysis = analyze_forward_state(problem, x);
+  r.analysis = analysis ? *analysis : analyze_forward_state(problem, x);
   r.shape = describe_equilibrium(problem, x);
   if (require_stable && !r.analysis.stable) {
     r.report.status = SolveStatus::kUnstable;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -116,6 +117,8 @@ struct Root {
   SolveReport report;
   Origin origin;
   int continuation_steps = 0;
+  // Once computed (a frontier root's stability), kept for its result.
+  std::optional<EquilibriumAnalysis> analysis;
 };
 
 class ModeSearch {
@@ -227,6 +230,12 @@ class ModeSearch {
   }
 
   const std::vector<Root>& roots() const { return roots_; }
+  // Root k's analysis, computed on first use.
+  const EquilibriumAnalysis& analysis_of(size_t k) {
+    Root& r = roots_[k];
+    if (!r.analysis) r.analysis = analyze_forward_state(problem_, r.state);
+    return *r.analysis;
+  }
   int starts() const { return starts_; }
   int deflated_solves() const { return deflated_; }
   bool time_limit_reached() const { return time_limit_; }
@@ -278,7 +287,7 @@ class ModeSearch {
       if (same_equilibrium(problem_.model(), r.state, x, opt_.duplicate_tolerance)) return;
     polish.iterations += found.iterations;
     polish.time_s += found.time_s;
-    roots_.push_back({x, polish, origin, continuation_steps});
+    roots_.push_back({x, polish, origin, continuation_steps, std::nullopt});
     deflation_.roots.push_back(x);
   }
 
@@ -414,7 +423,7 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
     for (size_t k = frontier_begin; k < frontier_end && search.may_start(); ++k) {
       const Eigen::VectorXd root = search.roots()[k].state;  // copy: roots() grows
       const Pose pose = root.segment<3>(problem.layout().pose());
-      if (!analyze_forward_state(problem, root).stable)
+      if (!search.analysis_of(k).stable)
         search.descent(root, {StartKind::kDescent, {1, 1, 1}, 0, static_cast<int>(k), false});
       if (!search.may_start()) break;
       for (const Signs& s : kBowPatterns) {
@@ -448,7 +457,7 @@ ModesResult find_modes(std::shared_ptr<const Manipulator> manipulator, const Inp
   std::vector<ForwardResult> analysed;
   analysed.reserve(roots.size());
   for (const Root& r : roots) {
-    analysed.push_back(equilibrium_result(problem, r.state, r.report, false));
+    analysed.push_back(equilibrium_result(problem, r.state, r.report, false, r.analysis ? &*r.analysis : nullptr));
     analysed.back().continuation_steps = r.continuation_steps;
   }
   std::vector<int> order(roots.size());

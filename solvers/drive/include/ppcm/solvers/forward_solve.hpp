@@ -60,7 +60,8 @@ ForwardResult solve_forward(const Model& model, const Inputs& inputs, const Wren
 // Analyses and describes an equilibrium state x of `problem` (converged by
 // `report`): fills analysis and shape, and turns the status into kUnstable
 // (with the margin in the message) when require_stable and it is not stable.
+// `analysis`, if given, is x's own, already computed: not computed again.
 ForwardResult equilibrium_result(const ForwardEquilibrium& problem, const Eigen::VectorXd& x, SolveReport report,
-                                 bool require_stable);
+                                 bool require_stable, const EquilibriumAnalysis* analysis = nullptr);
 
 }  // namespace ppcm
