@@ -64,46 +64,60 @@ Pose round_trip(const InverseEquilibrium& p, const Eigen::VectorXd& y) {
   return x.tail<3>();
 }
 
+// Ceres' penalty form started at yn, a `newton` optimum, must stay there:
+// both stop on first-order optimality of their own kind (newton: a tangent
+// step below 1e-10 or one whose gain is within f's round-off; ceres: an
+// unbalanced gradient below 1e-6 of |grad f|), measured up to 1e-7 apart in
+// the inputs (m, rad). The penalty leaves |r| ~ 1e-10, where f can be
+// lower by ~ lambda . r (|lambda|_inf up to 30 here): up to 2e-8 relative.
+// And yn must round-trip.
+void expect_ceres_stays_at(const InverseEquilibrium& p, const NearestObjective& nearest, const Eigen::VectorXd& yn) {
+  Eigen::VectorXd yc = yn;
+  const SolveReport rc = make_inverse_backend("ceres", InverseBackendOptions{})->solve(p, nearest, &yc);
+  ASSERT_TRUE(rc.converged()) << rc.message;
+  EXPECT_LT((yc - yn).head<6>().lpNorm<Eigen::Infinity>(), 1e-6);
+  double fc = 0, fn = 0;
+  nearest.evaluate(p, yc, &fc, nullptr);
+  nearest.evaluate(p, yn, &fn, nullptr);
+  EXPECT_NEAR(fc, fn, 1e-7 * fn);
+  EXPECT_LE(residual_inf(p, yn), kTolerance);
+  EXPECT_LT((round_trip(p, yn) - p.pose()).lpNorm<Eigen::Infinity>(), 1e-8);
+}
+
 TEST(CeresInverse, NearestAgreesWithNewtonAndRoundTrips) {
+  // From the same feasible start the two may end in different local optima
+  // of `nearest` (newton's quasi-Newton steps are longer than ceres' early
+  // ones: measured, newton ends lower at two of these poses). So ceres is
+  // checked on its own from the start, and newton's optimum is checked by
+  // ceres started there: it must stay, a local minimum to both.
   const Model m = default_model();
   NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
   auto ceres = make_inverse_backend("ceres", InverseBackendOptions{});
   auto newton = make_inverse_backend("newton");
   for (const Pose& pose : kPoses) {
+    SCOPED_TRACE(testing::Message() << "pose " << pose.transpose());
     InverseEquilibrium p(m, pose, Wrench::Zero());
     const Eigen::VectorXd start = feasible_start(p);
     Eigen::VectorXd yc = start, yn = start;
     const SolveReport rc = ceres->solve(p, nearest, &yc);
     const SolveReport rn = newton->solve(p, nearest, &yn);
-    ASSERT_TRUE(rc.converged()) << pose.transpose() << ": " << rc.message;
+    ASSERT_TRUE(rc.converged()) << rc.message;
     ASSERT_TRUE(rn.converged()) << rn.message;
     EXPECT_LE(rc.residual_inf, kTolerance);
     EXPECT_LE(residual_inf(p, yc), kTolerance);
-    // Both stop on first-order optimality of their own kind (newton: a
-    // tangent step whose gain is within f's round-off, 2e-7 or less in the
-    // W metric; ceres: unbalanced gradient below 1e-6 of |grad f|):
-    // measured 2e-9 to 1.2e-7 apart in the inputs (m, rad).
-    EXPECT_LT((yc - yn).head<6>().lpNorm<Eigen::Infinity>(), 1e-6) << pose.transpose();
-    double fc = 0, fn = 0;
-    nearest.evaluate(p, yc, &fc, nullptr);
-    nearest.evaluate(p, yn, &fn, nullptr);
-    // The penalty leaves |r| ~ 1e-10, where f can be lower by ~ lambda . r
-    // (|lambda|_inf up to 30 here): measured up to 2e-8 relative.
-    EXPECT_NEAR(fc, fn, 1e-7 * fn);
-    EXPECT_LT((round_trip(p, yc) - pose).lpNorm<Eigen::Infinity>(), 1e-8) << pose.transpose();
+    EXPECT_LT((round_trip(p, yc) - pose).lpNorm<Eigen::Infinity>(), 1e-8);
     EXPECT_EQ(rc.iterations, static_cast<int>(rc.history.size()));
+    expect_ceres_stays_at(p, nearest, yn);
   }
 }
 
-TEST(CeresInverse, ConfirmsNewtonsOptimumWhereNewtonsStepsOvershoot) {
-  // Here newton's Gauss-Newton model (no curvature of the solution set)
-  // overshoots on the first, unstable optimum: the tangent steps shrink
-  // slowly until the last ones change f by its round-off only. newton now
-  // stops there, certified by its multipliers, and the search for a stable
-  // optimum follows; it used to fail with "no decrease of the objective"
-  // (a refused tangent step of 2.7e-7, above a fixed 1e-7 threshold).
-  // Ceres, started at the optimum returned, must stay at it: a local
-  // minimum of `nearest`.
+TEST(CeresInverse, ConfirmsNewtonsOptimumWhereGaussNewtonCrawled) {
+  // At this pose the first optimum is unstable, with large multipliers:
+  // Gauss-Newton's whole steps (without the curvature of the solution set)
+  // overshot there and the solve ended with "no decrease of the objective"
+  // at a refused tangent step of 2.7e-7. With the curvature learnt it
+  // converges, and the search for a stable optimum follows. Ceres, started
+  // at the optimum returned, must stay at it.
   const Model m = default_model();
   NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
   const Pose pose(-0.04, 0.22, 0.3);
@@ -111,17 +125,29 @@ TEST(CeresInverse, ConfirmsNewtonsOptimumWhereNewtonsStepsOvershoot) {
   o.solver = "newton";
   const InverseResult rn = solve_inverse(m, pose, Wrench::Zero(), nearest, o);
   ASSERT_TRUE(rn.report.converged()) << rn.report.message;
-  EXPECT_NE(rn.report.message.find("optimal to round-off"), std::string::npos) << rn.report.message;
   InverseEquilibrium p(m, pose, Wrench::Zero());
-  Eigen::VectorXd yc = rn.y;
-  const SolveReport rc = make_inverse_backend("ceres", InverseBackendOptions{})->solve(p, nearest, &yc);
-  ASSERT_TRUE(rc.converged()) << rc.message;
-  // As in NearestAgreesWithNewtonAndRoundTrips.
-  EXPECT_LT((yc - rn.y).head<6>().lpNorm<Eigen::Infinity>(), 1e-6);
-  double fc = 0;
-  nearest.evaluate(p, yc, &fc, nullptr);
-  EXPECT_NEAR(fc, rn.objective_value.value(), 1e-7 * fc);
-  EXPECT_LT((round_trip(p, rn.y) - pose).lpNorm<Eigen::Infinity>(), 1e-8);
+  expect_ceres_stays_at(p, nearest, rn.y);
+}
+
+TEST(CeresInverse, ConfirmsNewtonsOptimumFromAFarFeasibleStart) {
+  // The beam-theory guess restored at these poses has revolute inputs of
+  // 1 to 1.4 rad, far from the reference: the Gauss-Newton form (no
+  // curvature learnt) ran out of its 500 iterations from there (f ~ 1.4
+  // and 2.2 left). With the curvature learnt: 57 and 31 iterations,
+  // measured; 100 leaves room for round-off to change the path.
+  const Model m = default_model();
+  NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
+  InverseBackendOptions o;
+  o.max_iterations = 100;
+  auto newton = make_inverse_backend("newton", o);
+  for (const Pose& pose : {Pose(0.0, 0.2, -0.1), Pose(0.01, 0.22, 0.1)}) {
+    SCOPED_TRACE(testing::Message() << "pose " << pose.transpose());
+    InverseEquilibrium p(m, pose, Wrench::Zero());
+    Eigen::VectorXd yn = feasible_start(p);
+    const SolveReport rn = newton->solve(p, nearest, &yn);
+    ASSERT_TRUE(rn.converged()) << rn.message;
+    expect_ceres_stays_at(p, nearest, yn);
+  }
 }
 
 TEST(CeresInverse, NearestFromAnInfeasibleStart) {

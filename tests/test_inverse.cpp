@@ -126,13 +126,14 @@ TEST(Inverse, NearlySingularEquationsAreAFailureThatSaysSo) {
   // Just off full stretch (y = 0.25 m = the strip length): the strips are
   // nearly straight, the equations nearly singular and newton's multipliers
   // huge, so a stall there certifies no optimum. It must fail and say why,
-  // not claim "optimal to round-off" (f's uncertainty measured 4e-5 here,
-  // against a cap of 1e-9 (1 + f)).
+  // not claim "optimal to round-off" (f's uncertainty measured 2e-4 to
+  // 5e-4 here, by the last digits of the pose, against a cap of
+  // 1e-9 (1 + f)).
   const Model m = default_model();
   NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
   InverseSolveOptions o;
   o.solver = "newton";
-  const InverseResult r = solve_inverse(m, Pose(0.01, 0.25, 0.0), Wrench::Zero(), nearest, o);
+  const InverseResult r = solve_inverse(m, Pose(0.02, 0.25, 0.0), Wrench::Zero(), nearest, o);
   EXPECT_EQ(r.report.status, SolveStatus::kNoProgress) << r.report.message;
   EXPECT_NE(r.report.message.find("nearly singular"), std::string::npos) << r.report.message;
 }

@@ -21,13 +21,17 @@ class InverseNewton final : public InverseBackend {
                   SolveGuard& finish) override;
 
  private:
-  // The Gauss-Newton step at y (data_ evaluated at y, residual r) towards
-  // u_ref in the metric W; false when the linear algebra fails. If
-  // round_off is given: how much the objective at y is uncertain because
-  // y is an equilibrium only to round-off, |mu o b|_2 (mu the
-  // multipliers, b the reduced equations' right-hand side at y).
-  bool step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W, const Eigen::VectorXd& y,
-            const Eigen::VectorXd& r, Eigen::VectorXd* dy, double* round_off = nullptr);
+  using Hessian = Eigen::Matrix<double, 15, 15>;
+  // The reduced equations A z = b at y (data_ evaluated at y, residual r)
+  // in z = (du (6), dF (9)), into A_ and b_.
+  void assemble(const InverseEquilibrium& problem, const Eigen::VectorXd& y, const Eigen::VectorXd& r);
+  // The step of min g . z + 1/2 z^T H z s.t. A_ z = b_, expanded to every
+  // unknown (the joints' by the limb eliminations); its multipliers into
+  // mu_. False when the linear algebra fails. If round_off is given: how
+  // much the objective at y is uncertain because y is an equilibrium only
+  // to round-off, |mu o b|_2.
+  bool solve_step(const InverseEquilibrium& problem, const Hessian& H, const Eigen::Matrix<double, 15, 1>& g,
+                  Eigen::VectorXd* dy, double* round_off = nullptr);
   // Newton steps that stay nearest to the current inputs until the
   // equilibrium holds at y; false if it cannot be restored.
   bool restore(const InverseEquilibrium& problem, const Inputs& W, Eigen::VectorXd* y, Eigen::VectorXd* r, int* steps);
@@ -38,19 +42,54 @@ class InverseNewton final : public InverseBackend {
   // response to dF (3 columns), to du_j (2) and to the residual (1), all
   // in one substitution pass (row-major: the pass runs down the rows).
   std::array<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>, kNumLimbs> response_;
+  Eigen::Matrix<double, 12, 15> A_;
+  Eigen::Matrix<double, 12, 1> b_, mu_;
   EquilibratedSolve<Eigen::Matrix<double, 27, 27>> kkt_solve_;
   static constexpr double kMaxUncertainty = 1e-9;  // relative to 1 + f
 };
 
-bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref, const Inputs& W,
-                         const Eigen::VectorXd& y, const Eigen::VectorXd& r, Eigen::VectorXd* dy,
-                         double* round_off) {
+// Gauss-Newton's Hessian of 1/2 (u - u_ref)^T W (u - u_ref) in z: diag(W, 0).
+Eigen::Matrix<double, 15, 15> gauss_newton_hessian(const Inputs& W) {
+  Eigen::Matrix<double, 15, 15> H = Eigen::Matrix<double, 15, 15>::Zero();
+  H.topLeftCorner<6, 6>() = W.asDiagonal();
+  return H;
+}
+
+// The objective's gradient in z, (W (u - u_ref), 0).
+Eigen::Matrix<double, 15, 1> input_gradient(const Inputs& W, const Inputs& u_ref, const Eigen::VectorXd& y) {
+  Eigen::Matrix<double, 15, 1> g = Eigen::Matrix<double, 15, 1>::Zero();
+  g.head<6>() = W.cwiseProduct(y.head<6>() - u_ref);
+  return g;
+}
+
+// z = (u, F_1, F_2, F_3) of the unknowns y.
+Eigen::Matrix<double, 15, 1> reduced_of(const InverseLayout& L, const Eigen::VectorXd& y) {
+  Eigen::Matrix<double, 15, 1> z;
+  z.head<6>() = y.head<6>();
+  for (int j = 0; j < kNumLimbs; ++j) z.segment<3>(6 + 3 * j) = y.segment<3>(L.wrench(j));
+  return z;
+}
+
+// Damped BFGS (Powell): H learns the Lagrangian's curvature from a step s
+// and the change q of the Lagrangian's gradient along it, staying positive
+// semi-definite (where s^T q is small or negative, q is blended with H s).
+void damped_bfgs_update(Eigen::Matrix<double, 15, 15>* H, const Eigen::Matrix<double, 15, 1>& s,
+                        const Eigen::Matrix<double, 15, 1>& q) {
+  const Eigen::Matrix<double, 15, 1> Hs = *H * s;
+  const double sHs = s.dot(Hs);
+  if (!(sHs > 0)) return;
+  const double sq = s.dot(q);
+  const double theta = sq >= 0.2 * sHs ? 1.0 : 0.8 * sHs / (sHs - sq);
+  const Eigen::Matrix<double, 15, 1> v = theta * q + (1.0 - theta) * Hs;
+  *H += v * v.transpose() / s.dot(v) - Hs * Hs.transpose() / sHs;
+}
+
+void InverseNewton::assemble(const InverseEquilibrium& problem, const Eigen::VectorXd& y, const Eigen::VectorXd& r) {
   const InverseLayout& L = problem.layout();
   const ForwardLayout& FL = problem.forward().layout();
   const int np = L.np;
-  // Reduced equations A z = b in z = (du (6), dF (9)), rows: closure (9), platform (3).
-  Eigen::Matrix<double, 12, 15> A = Eigen::Matrix<double, 12, 15>::Zero();
-  Eigen::Matrix<double, 12, 1> b;
+  // Rows: closure (9), platform (3).
+  A_.setZero();
   for (int j = 0; j < kNumLimbs; ++j) {
     const Eigen::Vector3d F = y.segment<3>(L.wrench(j));
     const auto& Js = data_.kin[j].spatial_jacobian;
@@ -66,28 +105,34 @@ bool InverseNewton::step(const InverseEquilibrium& problem, const Inputs& u_ref,
     Eigen::Matrix<double, 3, 6> JpR;
     elim_[j].solve_and_project(R, JpR);
     const Eigen::Matrix3d& Jc = data_.J_closure_tip[j];
-    A.block<3, 3>(3 * j, 6 + 3 * j) = Jc * JpR.leftCols<3>();
-    A.block<3, 2>(3 * j, 2 * j) = Jc * (JpR.middleCols<2>(3) + Js.leftCols<2>());
-    b.segment<3>(3 * j) = -r.segment<3>(FL.closure_row(j)) + Jc * JpR.col(5);
-    A.block<3, 3>(9, 6 + 3 * j) = -Eigen::Matrix3d::Identity();
+    A_.block<3, 3>(3 * j, 6 + 3 * j) = Jc * JpR.leftCols<3>();
+    A_.block<3, 2>(3 * j, 2 * j) = Jc * (JpR.middleCols<2>(3) + Js.leftCols<2>());
+    b_.segment<3>(3 * j) = -r.segment<3>(FL.closure_row(j)) + Jc * JpR.col(5);
+    A_.block<3, 3>(9, 6 + 3 * j) = -Eigen::Matrix3d::Identity();
   }
-  b.segment<3>(9) = -r.segment<3>(FL.platform_row());
-  // min 1/2 (u + du - u_ref)^T W (u + du - u_ref)  s.t.  A z = b
+  b_.segment<3>(9) = -r.segment<3>(FL.platform_row());
+}
+
+bool InverseNewton::solve_step(const InverseEquilibrium& problem, const Hessian& H,
+                               const Eigen::Matrix<double, 15, 1>& g, Eigen::VectorXd* dy, double* round_off) {
+  const InverseLayout& L = problem.layout();
+  const int np = L.np;
   Eigen::Matrix<double, 27, 27> K = Eigen::Matrix<double, 27, 27>::Zero();
-  Eigen::Matrix<double, 27, 1> rhs = Eigen::Matrix<double, 27, 1>::Zero(), sol;
-  K.topLeftCorner<6, 6>() = W.asDiagonal();
-  K.block<12, 15>(15, 0) = A;
-  K.block<15, 12>(0, 15) = A.transpose();
-  rhs.head<6>() = -W.cwiseProduct(y.head<6>() - u_ref);
-  rhs.tail<12>() = b;
+  Eigen::Matrix<double, 27, 1> rhs, sol;
+  K.topLeftCorner<15, 15>() = H;
+  K.block<12, 15>(15, 0) = A_;
+  K.block<15, 12>(0, 15) = A_.transpose();
+  rhs.head<15>() = -g;
+  rhs.tail<12>() = b_;
   NewtonStep info;
   kkt_solve_.solve(K, rhs, 1e-13, &sol, &info);
   if (!sol.allFinite()) return false;
+  mu_ = sol.tail<12>();
   // f* moves by mu . db when the equations move by db (first order); the
   // terms of b are round-off of either sign, so their sum's spread is the
   // 2-norm of the products (|mu|_1 |b|_inf, the worst case, was measured
   // 1e3 to 1e4 times the changes of f actually seen).
-  if (round_off) *round_off = sol.tail<12>().cwiseProduct(b).norm();
+  if (round_off) *round_off = mu_.cwiseProduct(b_).norm();
   dy->resize(L.size());
   dy->head<6>() = sol.head<6>();
   for (int j = 0; j < kNumLimbs; ++j) {
@@ -109,7 +154,8 @@ bool InverseNewton::restore(const InverseEquilibrium& problem, const Inputs& W, 
   for (int k = 0; k < 30; ++k) {
     const double r0 = r->lpNorm<Eigen::Infinity>();
     if (r0 <= 1e-14) break;
-    if (!step(problem, y->head<6>(), W, *y, *r, &dy)) return false;
+    assemble(problem, *y, *r);
+    if (!solve_step(problem, gauss_newton_hessian(W), Eigen::Matrix<double, 15, 1>::Zero(), &dy)) return false;
     ++*steps;
     double alpha = 1.0;
     while (!(problem.evaluate(yt = *y + alpha * dy, &rt, nullptr, data_) && rt.lpNorm<Eigen::Infinity>() < r0)) {
@@ -127,7 +173,7 @@ bool InverseNewton::restore(const InverseEquilibrium& problem, const Inputs& W, 
 SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseObjective& objective,
                                Eigen::VectorXd* y, SolveGuard& finish) {
   // A feasible-path method: restore the equilibrium, then repeatedly take
-  // the Gauss-Newton step towards the reference (tangent to the solution
+  // the quasi-Newton step towards the reference (tangent to the solution
   // set at a feasible point), capped to a trust radius in the metric W,
   // restore the equilibrium, and keep the step if the objective decreased.
   SolveReport& rep = finish.report();
@@ -148,27 +194,72 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
   if (options_.stop_when_feasible) return finish(SolveStatus::kConverged, "feasible");
   double f = 0.0, radius = 0.25;
   objective.evaluate(problem, *y, &f, nullptr);
+  // Gauss-Newton's diag(W, 0) to start; then the Lagrangian's curvature
+  // (the solution set's, weighted by the multipliers) learnt from the
+  // steps taken. Without it the whole steps overshoot where the set is
+  // curved and the multipliers large, and the solve crawls.
+  // Every stop is confirmed on Gauss-Newton's own step (the projected
+  // gradient in the metric W), so that a learnt H, however far off, cannot
+  // fake one: where it would stop, H goes back to diag(W, 0) and the step
+  // is taken again.
+  const Hessian H0 = gauss_newton_hessian(W);
+  Hessian H = H0;
+  bool learnt = false;  // H != H0
+  bool learn = false;   // an accepted step waits for its curvature update
+  // Learnt only once a step has been refused, i.e. once Gauss-Newton's
+  // model has shown itself wrong: near the reference (tracking) it is
+  // quadratic, and a learnt H would cost a confirming solve at the end.
+  bool model_failed = false;
+  Eigen::Matrix<double, 15, 1> s_last, lagrangian_gradient_last;
+  Eigen::Matrix<double, 12, 1> mu_last;
+  const auto confirm_on_gauss_newton = [&] {
+    H = H0;
+    learnt = false;
+    learn = false;
+  };
   // Converged when the tangent step towards the reference vanishes: the
   // projected gradient of `nearest` is zero (first-order optimality).
   const double step_tolerance = 1e-10;
   for (int it = 1; it <= options_.max_iterations; ++it) {
     if (options_.deadline.passed()) return finish(SolveStatus::kTimeLimit, "the time limit ran out");
+    if (!problem.evaluate(*y, &r, nullptr, data_))
+      return finish(SolveStatus::kNumericalFailure, "the equilibrium equations cannot be evaluated");
+    assemble(problem, *y, r);
+    const Eigen::Matrix<double, 15, 1> g = input_gradient(W, nearest->reference, *y);
+    if (learn) {
+      // The change of g + A^T mu along the last step, at the step's mu.
+      damped_bfgs_update(&H, s_last, g + A_.transpose() * mu_last - lagrangian_gradient_last);
+      learn = false;
+      learnt = true;
+    }
     double round_off = 0.0;
-    if (!problem.evaluate(*y, &r, nullptr, data_) || !step(problem, nearest->reference, W, *y, r, &dy, &round_off))
+    if (!solve_step(problem, H, g, &dy, &round_off))
       return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
-    const double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
+    double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
+    if (size <= step_tolerance && learnt) {  // confirmed from the same equations
+      confirm_on_gauss_newton();
+      if (!solve_step(problem, H, g, &dy, &round_off))
+        return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
+      size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
+    }
+    // Kept before the restoration below reassembles A_ and mu_.
+    const Eigen::Matrix<double, 12, 1> mu = mu_;
+    const Eigen::Matrix<double, 15, 1> lagrangian_gradient = g + A_.transpose() * mu;
     rep.iterations = it;
     if (size <= step_tolerance) {
       std::ostringstream os;
       os << "converged in " << it << " iterations (" << steps << " restoration steps), |r|_inf = " << rep.residual_inf;
       return finish(SolveStatus::kConverged, os.str());
     }
-    // What the whole step would gain on the model, 1/2 |du|_W^2 at the
-    // model's optimum (with g = W (u - u_ref), -(g . du + 1/2 du^T W du)).
+    // What the whole step would gain on the model: with H dz + A^T mu = -g
+    // and A dz = b, -(g . dz + 1/2 dz^T H dz) = 1/2 dz^T H dz + mu . b.
+    // The second term is the gain of restoring b, itself round-off (and
+    // measured to dominate near the optimum), so only the first counts.
     const Inputs d = y->head<6>() - nearest->reference;
-    const Inputs du = dy.head<6>();
-    const double predicted = -(W.cwiseProduct(d).dot(du) + 0.5 * du.dot(W.cwiseProduct(du)));
-    if (size > radius) dy *= radius / size;
+    const Eigen::Matrix<double, 15, 1> dz = reduced_of(problem.layout(), dy);
+    const double predicted = 0.5 * dz.dot(H * dz);
+    const double t = size > radius ? radius / size : 1.0;  // the trial's share of the whole step
+    if (t < 1.0) dy *= t;
     yt = *y + dy;
     // f(u + D) - f(u) = (d + D/2)^T W D, from the inputs' difference: no
     // cancellation between two values of f, which would lose eps f.
@@ -177,28 +268,56 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
       const Inputs D = yt.head<6>() - y->head<6>();
       change = (d + 0.5 * D).dot(W.cwiseProduct(D));
     }
+    // Optimal to round-off when even the best this step can give is below
+    // what the equilibrium's own round-off makes of f at two points: no
+    // step can show a decrease any more. Where the strips are straight the
+    // equations are nearly singular, mu is huge and the uncertainty (2e-6
+    // and more, measured) certifies nothing: the cap.
+    const double uncertainty = 2.0 * round_off;
+    const bool certified = uncertainty <= kMaxUncertainty * (1.0 + f);
     if (change < 0) {
+      s_last = reduced_of(problem.layout(), yt) - reduced_of(problem.layout(), *y);
+      lagrangian_gradient_last = lagrangian_gradient;
+      mu_last = mu;
+      learn = model_failed && -change > uncertainty;  // a change within round-off says nothing of the curvature
       y->swap(yt);
       objective.evaluate(problem, *y, &f, nullptr);
       rep.residual_inf = rt.lpNorm<Eigen::Infinity>();
       radius = std::min(1.0, 2.0 * radius);
-      rep.history.push_back({it, rep.residual_inf, dy.lpNorm<Eigen::Infinity>(), 1.0, false});
+      rep.history.push_back({it, rep.residual_inf, dy.lpNorm<Eigen::Infinity>(), t, false});
     } else {
-      // Optimal to round-off when even the whole step's gain is below
-      // what the equilibrium's own round-off makes of f at two points:
-      // no step can show a decrease any more. Where the strips are
-      // straight the equations are nearly singular, mu is huge and the
-      // uncertainty (2e-6 and more, measured) certifies nothing: the cap.
-      const double uncertainty = 2.0 * round_off;
-      const bool certified = uncertainty <= kMaxUncertainty * (1.0 + f);
-      if (certified && predicted <= uncertainty) {
+      // The best along this step: the model's gain, or less where this
+      // refused trial measured more curvature than the model has. With the
+      // slope G = 2 predicted, change = -G t + C t^2 / 2 gives C, and the
+      // best is G^2 / (2 C). Only a change beyond round-off measures C, and
+      // only a step already first-order small (below 1e-6 of |g|_W^-1 =
+      // sqrt(2 f), the tolerance of ceres' gradient test) is judged so:
+      // a refused large step can measure any curvature, e.g. where the
+      // equations are nearly singular.
+      model_failed = true;
+      double best = predicted;
+      if (std::isfinite(change) && change > uncertainty && size <= 1e-6 * (1.0 + std::sqrt(2.0 * f))) {
+        const double G = 2.0 * predicted;
+        const double C = 2.0 * (change + G * t) / (t * t);
+        best = std::min(best, G * G / (2.0 * C));
+      }
+      if (certified && best <= uncertainty && learnt) {
+        confirm_on_gauss_newton();
+        continue;
+      }
+      if (certified && best <= uncertainty) {
         std::ostringstream os;
         os << "converged in " << it << " iterations (" << steps << " restoration steps; optimal to round-off: the "
-           << "tangent step of " << size << " in the inputs predicts a change of f by " << -predicted
+           << "tangent step of " << size << " in the inputs can lower f by at most " << best
            << ", within its uncertainty " << uncertainty << "), |r|_inf = " << rep.residual_inf;
         return finish(SolveStatus::kConverged, os.str());
       }
       radius *= 0.25;
+      if (radius < 1e-12 && learnt) {  // the learnt H misleads: start over from Gauss-Newton's
+        confirm_on_gauss_newton();
+        radius = 0.25;
+        continue;
+      }
       if (radius < 1e-12) {
         std::ostringstream os;
         os << "no decrease of the objective along the solution set";

@@ -12,13 +12,14 @@ std::unique_ptr<ForwardBackend> make_dense_newton_backend(const ForwardBackendOp
 // `newton`: the same iteration with the limbs eliminated, O(n).
 std::unique_ptr<ForwardBackend> make_structured_newton_backend(const ForwardBackendOptions& options);
 
-// `newton` for the inverse problem: Gauss-Newton on `nearest`, i.e. each
-// step is the one closest (in the objective's metric) to the reference
-// inputs among those that satisfy the linearised equilibrium at the pose:
-// the Newton step projected on the redundancy's null space. The limbs'
-// joints are eliminated as in the structured forward Newton, leaving 12
-// equations in (du, dF): O(n) per iteration. A fixed point satisfies the
-// first-order optimality conditions of `nearest` exactly.
+// `newton` for the inverse problem: a feasible-path quasi-Newton on
+// `nearest`. The first step is Gauss-Newton's, the one closest (in the
+// objective's metric) to the reference inputs among those that satisfy
+// the linearised equilibrium at the pose; later steps add the Lagrangian's
+// curvature learnt by damped BFGS. The limbs' joints are eliminated as in
+// the structured forward Newton, leaving 12 equations in (du, dF): O(n)
+// per iteration. A fixed point satisfies the first-order optimality
+// conditions of `nearest` exactly.
 std::unique_ptr<InverseBackend> make_inverse_newton_backend(const InverseBackendOptions& options);
 
 }  // namespace ppcm
