@@ -251,8 +251,9 @@ TEST(Batch, InverseAndModesAnswersAreTheSingleCommands) {
   for (size_t k = 0; k < poses.size(); ++k) {
     const Outcome single = run("inverse --json --solver newton --pose " + poses[k]);
     ASSERT_EQ(single.code, 0) << single.err;
-    // The inverse backends stop within ~1e-8 of the optimum in the inputs
-    // ("optimal to ... in the inputs"): a warm and a cold solve agree to that.
+    // The inverse backends stop within ~1e-7 of the optimum in the inputs
+    // (newton: a tangent step below 1e-10, or "optimal to round-off" at
+    // steps of 1e-7 or less): a warm and a cold solve agree to that.
     expect_same_answer(lines[k], json::parse(single.out), "inverse line " + std::to_string(k), 1e-6);
   }
   const std::string modes = R"({"inputs": [-0.04, -0.3, 0, 0, 0.04, 0.3]})" "\n" R"({"inputs": "-0.05,0.1,0,0,0.05,-0.1", "load": "0,-1,0"})" "\n";

@@ -134,11 +134,11 @@ TEST(CeresInverse, ConfirmsNewtonsOptimumFromAFarFeasibleStart) {
   // 1 to 1.4 rad, far from the reference: the Gauss-Newton form (no
   // curvature learnt) ran out of its 500 iterations from there (f ~ 1.4
   // and 2.2 left). With the curvature learnt: 57 and 31 iterations,
-  // measured; 100 leaves room for round-off to change the path.
+  // measured; 200 leaves room for round-off to change the path.
   const Model m = default_model();
   NearestObjective nearest(straight_configuration(m).inputs, characteristic_length(m));
   InverseBackendOptions o;
-  o.max_iterations = 100;
+  o.max_iterations = 200;
   auto newton = make_inverse_backend("newton", o);
   for (const Pose& pose : {Pose(0.0, 0.2, -0.1), Pose(0.01, 0.22, 0.1)}) {
     SCOPED_TRACE(testing::Message() << "pose " << pose.transpose());

@@ -121,8 +121,8 @@ TEST(NloptInverse, NearestAgreesWithNewtonAndRoundTrips) {
     ASSERT_TRUE(reference.report.converged()) << reference.report.message;
     // Both from the same tracked point to a KKT point of the same local
     // minimum, where f - f* ~ lambda/2 |du|_W^2 with a reduced curvature
-    // lambda ~ 1 in this metric: newton stops at tangent steps whose gain
-    // is within f's round-off (<= 2e-7 at these poses),
+    // lambda ~ 1 in this metric: newton stops at tangent steps of at most
+    // 2e-7 in the W metric (measured at these poses),
     // SLSQP at a projected gradient <= 1e-5 |g| with |g| <= 0.6, so f
     // agrees to ~2e-11 and the inputs to ~6e-6 (measured: 4e-15, 7e-11).
     EXPECT_NEAR(r.objective_value.value(), reference.objective_value.value(), 1e-10);

@@ -73,15 +73,19 @@ Eigen::Matrix<double, 15, 1> reduced_of(const InverseLayout& L, const Eigen::Vec
 // Damped BFGS (Powell): H learns the Lagrangian's curvature from a step s
 // and the change q of the Lagrangian's gradient along it, staying positive
 // semi-definite (where s^T q is small or negative, q is blended with H s).
-void damped_bfgs_update(Eigen::Matrix<double, 15, 15>* H, const Eigen::Matrix<double, 15, 1>& s,
+// H keeps rank 6 + the updates; the KKT system needs it positive definite
+// on the tangent space only, where diag(W, 0) is. False: no update (s is
+// not seen by H).
+bool damped_bfgs_update(Eigen::Matrix<double, 15, 15>* H, const Eigen::Matrix<double, 15, 1>& s,
                         const Eigen::Matrix<double, 15, 1>& q) {
   const Eigen::Matrix<double, 15, 1> Hs = *H * s;
   const double sHs = s.dot(Hs);
-  if (!(sHs > 0)) return;
+  if (!(sHs > 1e-12 * H->norm() * s.squaredNorm())) return false;
   const double sq = s.dot(q);
   const double theta = sq >= 0.2 * sHs ? 1.0 : 0.8 * sHs / (sHs - sq);
   const Eigen::Matrix<double, 15, 1> v = theta * q + (1.0 - theta) * Hs;
   *H += v * v.transpose() / s.dot(v) - Hs * Hs.transpose() / sHs;
+  return true;
 }
 
 void InverseNewton::assemble(const InverseEquilibrium& problem, const Eigen::VectorXd& y, const Eigen::VectorXd& r) {
@@ -193,12 +197,13 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
   rep.iterations = steps;
   if (options_.stop_when_feasible) return finish(SolveStatus::kConverged, "feasible");
   double f = 0.0, radius = 0.25;
-  objective.evaluate(problem, *y, &f, nullptr);
+  if (!objective.evaluate(problem, *y, &f, nullptr))
+    return finish(SolveStatus::kNumericalFailure, "the objective cannot be evaluated at the start");
   // Gauss-Newton's diag(W, 0) to start; then the Lagrangian's curvature
   // (the solution set's, weighted by the multipliers) learnt from the
   // steps taken. Without it the whole steps overshoot where the set is
   // curved and the multipliers large, and the solve crawls.
-  // Every stop is confirmed on Gauss-Newton's own step (the projected
+  // Every converged stop is confirmed on Gauss-Newton's own step (the projected
   // gradient in the metric W), so that a learnt H, however far off, cannot
   // fake one: where it would stop, H goes back to diag(W, 0) and the step
   // is taken again.
@@ -207,8 +212,9 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
   bool learnt = false;  // H != H0
   bool learn = false;   // an accepted step waits for its curvature update
   // Learnt only once a step has been refused, i.e. once Gauss-Newton's
-  // model has shown itself wrong: near the reference (tracking) it is
-  // quadratic, and a learnt H would cost a confirming solve at the end.
+  // model has shown itself wrong: near the reference (tracking) its
+  // multipliers are small and it converges fast, and a learnt H would cost
+  // a confirming solve at the end.
   bool model_failed = false;
   Eigen::Matrix<double, 15, 1> s_last, lagrangian_gradient_last;
   Eigen::Matrix<double, 12, 1> mu_last;
@@ -228,13 +234,16 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
     const Eigen::Matrix<double, 15, 1> g = input_gradient(W, nearest->reference, *y);
     if (learn) {
       // The change of g + A^T mu along the last step, at the step's mu.
-      damped_bfgs_update(&H, s_last, g + A_.transpose() * mu_last - lagrangian_gradient_last);
+      if (damped_bfgs_update(&H, s_last, g + A_.transpose() * mu_last - lagrangian_gradient_last)) learnt = true;
       learn = false;
-      learnt = true;
     }
     double round_off = 0.0;
-    if (!solve_step(problem, H, g, &dy, &round_off))
-      return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
+    bool solved = solve_step(problem, H, g, &dy, &round_off);
+    if (!solved && learnt) {  // a learnt H the KKT system cannot take: back to Gauss-Newton's
+      confirm_on_gauss_newton();
+      solved = solve_step(problem, H, g, &dy, &round_off);
+    }
+    if (!solved) return finish(SolveStatus::kNumericalFailure, "the reduced KKT system failed");
     double size = dy.head<6>().cwiseProduct(sqrtW).lpNorm<Eigen::Infinity>();
     if (size <= step_tolerance && learnt) {  // confirmed from the same equations
       confirm_on_gauss_newton();
@@ -275,13 +284,20 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
     // and more, measured) certifies nothing: the cap.
     const double uncertainty = 2.0 * round_off;
     const bool certified = uncertainty <= kMaxUncertainty * (1.0 + f);
+    // And only a step already first-order small is judged so: below
+    // 1e-6 (1 + |g|_W^-1), |g|_W^-1 = sqrt(2 f) (as ceres' 1e-6 relative
+    // gradient test where f is not small; absolute near the reference,
+    // where tracking starts). A refused large step can measure any
+    // curvature, e.g. where the equations are nearly singular.
+    const bool first_order_small = size <= 1e-6 * (1.0 + std::sqrt(2.0 * f));
     if (change < 0) {
       s_last = reduced_of(problem.layout(), yt) - reduced_of(problem.layout(), *y);
       lagrangian_gradient_last = lagrangian_gradient;
       mu_last = mu;
       learn = model_failed && -change > uncertainty;  // a change within round-off says nothing of the curvature
       y->swap(yt);
-      objective.evaluate(problem, *y, &f, nullptr);
+      if (!objective.evaluate(problem, *y, &f, nullptr))
+        return finish(SolveStatus::kNumericalFailure, "the objective cannot be evaluated");
       rep.residual_inf = rt.lpNorm<Eigen::Infinity>();
       radius = std::min(1.0, 2.0 * radius);
       rep.history.push_back({it, rep.residual_inf, dy.lpNorm<Eigen::Infinity>(), t, false});
@@ -289,23 +305,21 @@ SolveReport InverseNewton::run(const InverseEquilibrium& problem, const InverseO
       // The best along this step: the model's gain, or less where this
       // refused trial measured more curvature than the model has. With the
       // slope G = 2 predicted, change = -G t + C t^2 / 2 gives C, and the
-      // best is G^2 / (2 C). Only a change beyond round-off measures C, and
-      // only a step already first-order small (below 1e-6 of |g|_W^-1 =
-      // sqrt(2 f), the tolerance of ceres' gradient test) is judged so:
-      // a refused large step can measure any curvature, e.g. where the
-      // equations are nearly singular.
+      // best is G^2 / (2 C). Only a change well beyond round-off (10 times
+      // its spread: that is not a bound) measures C.
       model_failed = true;
       double best = predicted;
-      if (std::isfinite(change) && change > uncertainty && size <= 1e-6 * (1.0 + std::sqrt(2.0 * f))) {
+      if (std::isfinite(change) && change > 10.0 * uncertainty) {
         const double G = 2.0 * predicted;
         const double C = 2.0 * (change + G * t) / (t * t);
         best = std::min(best, G * G / (2.0 * C));
       }
-      if (certified && best <= uncertainty && learnt) {
+      const bool at_round_off = certified && first_order_small && best <= uncertainty;
+      if (at_round_off && learnt) {
         confirm_on_gauss_newton();
         continue;
       }
-      if (certified && best <= uncertainty) {
+      if (at_round_off) {
         std::ostringstream os;
         os << "converged in " << it << " iterations (" << steps << " restoration steps; optimal to round-off: the "
            << "tangent step of " << size << " in the inputs can lower f by at most " << best

@@ -5,7 +5,7 @@
 // in the metric of `nearest`) need it.
 //
 // The local backend runs from the incoming y; then from seeds: feasible
-// points reached by the Gauss-Newton `newton` inverse backend walking along
+// points reached by the `newton` inverse backend walking along
 // the solution set from the incoming point towards deterministic (Halton)
 // samples of the inputs across the limits. The seeds that are stable and
 // within the limits, by increasing objective, are each polished by the local
@@ -49,7 +49,7 @@ struct MultistartOptions {
 };
 
 // `name` is what the backend reports; `local` polishes, `walker` (the
-// Gauss-Newton `newton` inverse backend, set to walk_iterations) seeds.
+// `newton` inverse backend, set to walk_iterations) seeds.
 std::unique_ptr<InverseBackend> make_multistart_backend(std::string name, std::unique_ptr<InverseBackend> local,
                                                         std::unique_ptr<InverseBackend> walker,
                                                         const InverseBackendOptions& options,

@@ -18,8 +18,9 @@ std::unique_ptr<ForwardBackend> make_structured_newton_backend(const ForwardBack
 // the linearised equilibrium at the pose; later steps add the Lagrangian's
 // curvature learnt by damped BFGS. The limbs' joints are eliminated as in
 // the structured forward Newton, leaving 12 equations in (du, dF): O(n)
-// per iteration. A fixed point satisfies the first-order optimality
-// conditions of `nearest` exactly.
+// per iteration. It stops where Gauss-Newton's step vanishes (the
+// first-order optimality conditions of `nearest`) or can no longer show a
+// decrease above the round-off of f.
 std::unique_ptr<InverseBackend> make_inverse_newton_backend(const InverseBackendOptions& options);
 
 }  // namespace ppcm
